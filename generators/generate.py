@@ -1,0 +1,46 @@
+"""`build.py generate`: print the model into one language (or all) under build/generated/."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from generators import targets
+from generators.model import config as configs
+from generators.model.kernels import build_module
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD = ROOT / "build"
+
+
+def generate(target: str, config: dict, out: Path | None = None, folded: bool = True) -> Path:
+    """Write the target's files for a complete config; returns the folder."""
+    module = targets.load(target)
+    folder = Path(out) if out else BUILD / "generated" / target
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, text in module.render(build_module(config, folded)).items():
+        path = folder / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if not path.exists() or path.read_text() != text:
+            path.write_text(text)
+    return folder
+
+
+def add_arguments(parser: argparse.ArgumentParser):
+    parser.add_argument("--target", required=True,
+                        help=f"one of {', '.join(targets.ALL)}, or all (every software target)")
+    parser.add_argument("--config", help="JSON file of parameter values by FMU name")
+    parser.add_argument("--out", help="output folder (default build/generated/<target>)")
+
+
+def main(args) -> int:
+    config, warnings = configs.load(args.config)
+    for w in warnings:
+        print(f"warning: {w}")
+    names = targets.available() if args.target == "all" else [args.target]
+    if args.target == "all":
+        names = [n for n in names if n in targets.SOFTWARE]
+    for name in names:
+        out = Path(args.out) / name if args.out and len(names) > 1 else args.out
+        folder = generate(name, config, out)
+        print(f"{name}: {folder}")
+    return 0

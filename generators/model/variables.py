@@ -1,0 +1,194 @@
+"""The variable table: every input, output and parameter of the block, written once.
+
+Names, order, units, defaults, descriptions, Simulink names and the rules are read from here by
+the model, the printers, modelDescription.xml, the FMU glue, the Python API, the Simulink bridge
+and the docs. Value references are assigned in table order.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass
+
+BLOCK_NAME = "EOM 6DOF Simple Variable Mass ECEF Quaternion"
+MODEL_IDENTIFIER = "EOM_6DOF_Simple_Variable_Mass_ECEF_Quaternion"
+SIMULINK_BLOCK = "aerolib6dof2/Simple Variable Mass 6DOF\nECEF (Quaternion)"
+UNIT_SYSTEMS = ("Metric (MKS)", "English (Velocity in ft/s)")
+
+# quantity -> (metric unit, English unit); nothing is converted, only labels change
+QUANTITIES = {
+    "length": ("m", "ft"),
+    "velocity": ("m/s", "ft/s"),
+    "acceleration": ("m/s2", "ft/s2"),
+    "force": ("N", "lbf"),
+    "moment": ("N.m", "lbf.ft"),
+    "mass": ("kg", "slug"),
+    "mass_rate": ("kg/s", "slug/s"),
+    "inertia": ("kg.m2", "slug.ft2"),
+    "angle": ("rad", "rad"),
+    "angle_deg": ("deg", "deg"),
+    "angular_rate": ("rad/s", "rad/s"),
+    "angular_accel": ("rad/s2", "rad/s2"),
+    "time": ("s", "s"),
+    "none": ("", ""),
+}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One port or parameter; ``shape`` () scalar, (n,) vector, (3, 3) matrix (row-major)."""
+    name: str
+    causality: str          # input, output, parameter
+    shape: tuple
+    quantity: object        # a QUANTITIES key, or a tuple of keys per element
+    description: str
+    default: object = None  # parameters only: scalar or nested list
+    simulink: str = ""
+    rule: str = ""          # human-readable rule (checked in rules.py)
+    type: str = "Real"      # Real, Integer, Enumeration
+
+    @property
+    def size(self) -> int:
+        return math.prod(self.shape) if self.shape else 1
+
+    def scalar_names(self) -> list:
+        if not self.shape:
+            return [self.name]
+        if len(self.shape) == 1:
+            return [f"{self.name}[{i + 1}]" for i in range(self.shape[0])]
+        return [f"{self.name}[{i + 1},{j + 1}]" for i in range(self.shape[0])
+                for j in range(self.shape[1])]
+
+    def quantity_of(self, k: int) -> str:
+        return self.quantity[k] if isinstance(self.quantity, tuple) else self.quantity
+
+    def flat_default(self) -> list:
+        d = self.default
+        if not self.shape:
+            return [d]
+        return [v for row in d for v in row] if len(self.shape) == 2 else list(d)
+
+
+V3 = (3,)
+M33 = (3, 3)
+LLA_Q = ("angle_deg", "angle_deg", "length")
+
+INPUTS = [
+    Variable("F", "input", V3, "force", "Applied force, body axes"),
+    Variable("M", "input", V3, "moment", "Applied moment about the centre of gravity, body axes"),
+    Variable("m_dot", "input", (), "mass_rate", "Fuel flow dm/dt (negative drains the tank)"),
+]
+
+OUTPUTS = [
+    Variable("V_ECEF", "output", V3, "velocity", "Velocity relative to the planet, ECEF axes"),
+    Variable("X_ECEF", "output", V3, "length", "Planet-fixed (ECEF) position"),
+    Variable("LLA", "output", V3, LLA_Q, "Geodetic latitude, longitude (deg) and altitude"),
+    Variable("Euler", "output", V3, "angle", "Euler angles phi, theta, psi relative to NED"),
+    Variable("DCM_bi", "output", M33, "none", "Direction cosines, inertial (ECI) to body"),
+    Variable("DCM_be", "output", M33, "none", "Direction cosines, NED to body"),
+    Variable("DCM_ef", "output", M33, "none", "Direction cosines, ECEF to NED"),
+    Variable("Vb", "output", V3, "velocity", "Body velocity relative to the planet [u v w]"),
+    Variable("wb_rel", "output", V3, "angular_rate", "Body rates relative to NED"),
+    Variable("wb", "output", V3, "angular_rate", "Body rates relative to the inertial frame"),
+    Variable("dwb", "output", V3, "angular_accel", "Derivative of the inertial body rates"),
+    Variable("Ab", "output", V3, "acceleration", "Body acceleration relative to the planet, Vb'"),
+    Variable("Fuel", "output", (), "none", "Tank status: +1 full, -1 empty, 0 between"),
+]
+
+PARAMETERS = [
+    Variable("units", "parameter", (), "none", "Unit system (labels only; nothing is converted)",
+             UNIT_SYSTEMS[0], "units", "one of the offered unit systems", "Enumeration"),
+    Variable("initial_location", "parameter", V3, LLA_Q,
+             "Initial geodetic latitude, longitude (deg) and altitude", [0.0, 0.0, 0.0], "xg_0",
+             "finite"),
+    Variable("initial_velocity", "parameter", V3, "velocity",
+             "Initial body velocity relative to the planet [U V W]", [0.0, 0.0, 0.0], "Vm_0",
+             "finite"),
+    Variable("initial_euler", "parameter", V3, "angle",
+             "Initial Euler angles [phi theta psi] relative to NED", [0.0, 0.0, 0.0], "eul_0",
+             "finite"),
+    Variable("initial_body_rates", "parameter", V3, "angular_rate",
+             "Initial body rates [p q r] relative to NED", [0.0, 0.0, 0.0], "pm_0", "finite"),
+    Variable("initial_mass", "parameter", (), "mass",
+             "Initial mass (clamped into [empty_mass, full_mass] with a warning)", 1.0, "mass_0",
+             "> 0"),
+    Variable("empty_mass", "parameter", (), "mass", "Empty mass (lower limit)", 0.5, "mass_e",
+             "> 0 and < full_mass"),
+    Variable("full_mass", "parameter", (), "mass", "Full mass (upper limit)", 2.0, "mass_f",
+             "> empty_mass"),
+    Variable("empty_inertia", "parameter", M33, "inertia",
+             "Inertia tensor at the empty mass (applied transposed, as the Simulink mask does)",
+             [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], "inertia_e", "invertible"),
+    Variable("full_inertia", "parameter", M33, "inertia", "Inertia tensor at the full mass",
+             [[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]], "inertia_f", "invertible"),
+    Variable("equatorial_radius", "parameter", (), "length", "Planet equatorial radius R",
+             6378137.0, "R", "> 0"),
+    Variable("flattening", "parameter", (), "none", "Planet flattening f",
+             0.0033528106647474805, "F", "0 <= f < 1"),
+    Variable("planet_rotation_rate", "parameter", (), "angular_rate",
+             "Planet rotation rate w_E about the polar axis", 7.292115e-05, "w_E", "finite"),
+    Variable("celestial_longitude_greenwich", "parameter", (), "angle_deg",
+             "Celestial longitude of Greenwich at the start time", 0.0, "LPM0", "finite"),
+    Variable("substeps", "parameter", (), "none",
+             "Runge-Kutta (RK4) substeps per sample (no Simulink counterpart)", 100, "",
+             "whole number >= 1", "Integer"),
+    Variable("sample_time", "parameter", (), "time",
+             "Sample time: <= 0 inherits the caller's step, > 0 fixed period (does not cross "
+             "to Simulink)", 0.0, "", "finite"),
+]
+
+VARIABLES = INPUTS + OUTPUTS + PARAMETERS
+BY_NAME = {v.name: v for v in VARIABLES}
+
+# Parameters that enter the arithmetic (the record of the runtime mode, in this order).
+NUMERIC_PARAMETERS = [p for p in PARAMETERS if p.type != "Enumeration"]
+
+
+def scalars(variables) -> list:
+    """(scalar name, variable, element index) for each scalar of the variables, in order."""
+    return [(n, v, k) for v in variables for k, n in enumerate(v.scalar_names())]
+
+
+INPUT_SCALARS = [n for n, _, _ in scalars(INPUTS)]
+OUTPUT_SCALARS = [n for n, _, _ in scalars(OUTPUTS)]
+PARAMETER_SCALARS = [n for n, _, _ in scalars(NUMERIC_PARAMETERS)]
+assert len(INPUT_SCALARS) == 7 and len(OUTPUT_SCALARS) == 55
+
+STATE = [("Vb", 3), ("wb", 3), ("q", 4), ("Xf", 3), ("LG", 1), ("m", 1)]
+STATE_SCALARS = [f"{n}[{i + 1}]" if k > 1 else n for n, k in STATE for i in range(k)]
+assert len(STATE_SCALARS) == 15
+
+
+def value_references() -> dict:
+    """FMU value reference of every scalar: inputs, outputs, numeric parameters, then units.
+    Reals, Integers and Enumerations are numbered in one sequence (unique across types)."""
+    names = INPUT_SCALARS + OUTPUT_SCALARS + PARAMETER_SCALARS + ["units"]
+    return {n: i for i, n in enumerate(names)}
+
+
+def default_config() -> dict:
+    """Parameter values by variable name, as nested lists (the JSON config shape)."""
+    return {p.name: p.default for p in PARAMETERS}
+
+
+def flatten_config(config: dict) -> dict:
+    """Scalar name -> value for the numeric parameters of a (complete) config."""
+    out = {}
+    for p in NUMERIC_PARAMETERS:
+        v = config[p.name]
+        flat = [x for row in v for x in row] if len(p.shape) == 2 else (
+            list(v) if p.shape else [v])
+        out.update(zip(p.scalar_names(), flat))
+    return out
+
+
+def unit_of(v: Variable, k: int, units: str = UNIT_SYSTEMS[0]) -> str:
+    return QUANTITIES[v.quantity_of(k)][UNIT_SYSTEMS.index(units)]
+
+
+def interface_guid() -> str:
+    """Changes whenever the interface changes: a hash of the whole table."""
+    text = repr([(v.name, v.causality, v.shape, v.quantity, v.type, v.default)
+                 for v in VARIABLES]) + repr(value_references())
+    h = hashlib.sha256(text.encode()).hexdigest()
+    return "{%s-%s-%s-%s-%s}" % (h[:8], h[8:12], h[12:16], h[16:20], h[20:32])

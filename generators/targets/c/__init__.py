@@ -1,0 +1,51 @@
+"""C target: eom_core.h / eom_core.c (C99, a state struct and three operations) and a harness."""
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+from generators.model import rules
+from generators.model.variables import PARAMETER_SCALARS
+from generators.targets.printer import Printer, environment, header_lines, wrap_comment
+
+TEMPLATES = Path(__file__).parent / "templates"
+CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra",
+          "-Wpedantic", "-Werror"]
+
+
+class CPrinter(Printer):
+    def signature(self, k, prefix="eom_") -> str:
+        args = []
+        for a in k.arrays:
+            if a.scalar:
+                args.append(f"double {a.name}")
+            else:
+                args.append(f"{'' if a.output else 'const '}double {a.name}[{a.size}]")
+        return f"void {prefix}{k.name}({', '.join(args)})"
+
+    def unused(self, k) -> list:
+        read = self.arrays_read(k)
+        return [a.name for a in k.arrays if not a.output and a.name not in read]
+
+
+def _rule_table():
+    index = {n: i for i, n in enumerate(PARAMETER_SCALARS)}
+    return [dict(parameter=r.parameter, text=r.text, scalar=index.get(r.scalar, -1))
+            for r in rules.RULES]
+
+
+def render(module) -> dict:
+    p = CPrinter(module)
+    env = environment(TEMPLATES)
+    ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "c"), " * "),
+               natives=p.natives_used(), rules=_rule_table(), parameters=PARAMETER_SCALARS)
+    names = ("eom_core.h", "eom_core.c") + (("harness.c",) if module.folded else ())
+    return {name: env.get_template(name + ".jinja").render(**ctx) for name in names}
+
+
+def harness(folder: Path) -> list:
+    folder = Path(folder)
+    exe = folder / "harness"
+    subprocess.run(["gcc", *CFLAGS, "-o", str(exe), str(folder / "harness.c"),
+                    str(folder / "eom_core.c"), "-lm"], check=True, capture_output=True, text=True)
+    return [str(exe)]

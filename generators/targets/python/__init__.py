@@ -1,0 +1,36 @@
+"""Python target: one module with a class Block, and a harness script."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from generators.targets.printer import Printer, environment, header_lines, wrap_comment
+
+TEMPLATES = Path(__file__).parent / "templates"
+
+
+class PythonPrinter(Printer):
+    logic_ops = {"and": "and", "or": "or", "not": "not "}
+    natives = {"sqrt": "_sqrt", "abs": "abs", "min": "_min", "max": "_max"}
+    statement_end = ""
+
+    def select(self, cond, a, b):
+        return f"({a} if {cond} else {b})"
+
+    def loop_open(self, count, depth):
+        return f"for _i{depth} in range(int({count})):"
+
+    def loop_close(self):
+        return ""
+
+
+def render(module) -> dict:
+    p = PythonPrinter(module)
+    env = environment(TEMPLATES)
+    ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "python"), "# "))
+    return {"eom6dof_block.py": env.get_template("block.py.jinja").render(**ctx),
+            "harness.py": env.get_template("harness.py.jinja").render(**ctx)}
+
+
+def harness(folder: Path) -> list:
+    return [sys.executable, str(Path(folder) / "harness.py")]
