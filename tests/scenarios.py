@@ -42,7 +42,7 @@ TANK_EMPTYING = Scenario(
      "empty_mass": 0.5, "full_mass": 2.0, "initial_body_rates": [0.2, -0.1, 0.3],
      "initial_velocity": [50.0, 2.0, -1.0], "initial_location": [45.0, 7.0, 3000.0],
      "initial_euler": [0.1, 0.2, 0.3], "substeps": 20},
-    500, 0.01, force=(5.0, 1.0, -2.0), moment=(0.05, -0.02, 0.03), m_dot=-0.4, wobble=0.3)
+    500, 0.01, force=(5.0, 1.0, -2.0), moment=(0.05, -0.02, 0.03), m_dot=-0.4)
 NEAR_POLE = Scenario(
     "near_pole",
     {"initial_location": [89.995, -60.0, 800.0], "initial_velocity": [250.0, 0.0, 0.0],

@@ -13,7 +13,7 @@ from generators import ir
 from generators.ir import Array, ArgRef, Assign, Builder, Function, Kernel, Loop, Module, Param, Var
 from generators.model import elementary, equations as eq, rules
 from generators.model.variables import (INPUT_SCALARS, OUTPUT_SCALARS, PARAMETER_SCALARS,
-                                        STATE_SCALARS, flatten_config)
+                                        STATE_SCALARS, default_config, flatten_config)
 
 N_STATES, N_INPUTS, N_OUTPUTS = len(STATE_SCALARS), len(INPUT_SCALARS), len(OUTPUT_SCALARS)
 
@@ -177,8 +177,9 @@ def build_module(config: dict, folded: bool = True) -> Module:
         reads_d = k.name not in ("prepare", "check_parameters")
         k.arrays = [p] + ([d] if reads_d else []) + k.arrays
         _finish(k)
-    return Module(_used(functions, kernels), kernels, list(PARAMETER_SCALARS), False, config,
-                  derived)
+    # the runtime module does not depend on the values: it carries the defaults for its header
+    return Module(_used(functions, kernels), kernels, list(PARAMETER_SCALARS), False,
+                  default_config(), derived)
 
 
 def _used(functions, kernels) -> list:

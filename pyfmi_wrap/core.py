@@ -1,0 +1,123 @@
+"""The generated C core in-process, through cffi: the fast path for scripts and batches.
+
+The runtime-parameter C target is compiled once per generator version into build/cffi/ and
+driven with parameter records, so one library serves every configuration. Results equal the
+FMU's and the exported C code's to the last bit (the same generated code, the same operations).
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from generators.generate import BUILD, generate
+from generators.model import config as configs
+from generators.model.variables import PARAMETER_SCALARS, default_config, flatten_config
+
+N_STATES, N_INPUTS, N_OUTPUTS = 15, 7, 55
+
+CDEF = """
+typedef struct { double x[15]; ...; } eom_block;
+void eom_block_init(eom_block *b, const double p[]);
+void eom_block_outputs(const eom_block *b, const double u[], double y[]);
+void eom_block_update(eom_block *b, const double u[], double T);
+void eom_run(eom_block *b, long n, const double T[], const double u[], double y[], double x[]);
+"""
+
+# Drive one block through n samples in C: outputs and state at each sample, then the update.
+RUN_SOURCE = r"""
+#include <string.h>
+#include "eom_core.h"
+void eom_run(eom_block *b, long n, const double T[], const double u[], double y[], double x[])
+{
+    long j;
+    for (j = 0; j < n; ++j) {
+        if (y) eom_block_outputs(b, u + j * EOM_N_INPUTS, y + j * EOM_N_OUTPUTS);
+        if (x) memcpy(x + j * EOM_N_STATES, b->x, sizeof b->x);
+        eom_block_update(b, u + j * EOM_N_INPUTS, T[j]);
+    }
+}
+"""
+
+
+@lru_cache(maxsize=None)
+def library():
+    """(ffi, lib) of the compiled core, built on first use and cached by source hash."""
+    import cffi
+    src = generate("c", default_config(), BUILD / "cffi" / "src", folded=False)
+    text = (src / "eom_core.c").read_text() + (src / "eom_core.h").read_text() + RUN_SOURCE
+    key = hashlib.sha256(text.encode()).hexdigest()[:12]
+    folder = BUILD / "cffi" / key
+    name = f"_eom_core_{key}"
+    found = sorted(folder.glob(f"{name}*.so")) if folder.exists() else []
+    if not found:
+        ffi = cffi.FFI()
+        ffi.cdef(CDEF)
+        ffi.set_source(name, RUN_SOURCE, sources=[str(src / "eom_core.c")],
+                       include_dirs=[str(src)], libraries=["m"],
+                       extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math"])
+        folder.mkdir(parents=True, exist_ok=True)
+        found = [Path(ffi.compile(tmpdir=str(folder)))]
+    spec = importlib.util.spec_from_file_location(name, found[0])
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.ffi, module.lib
+
+
+def parameter_record(values: dict | None = None) -> np.ndarray:
+    """The checked parameter record (FMU scalar order) of a config given by variable name."""
+    config, _ = configs.complete(values)
+    flat = flatten_config(config)
+    return np.array([float(flat[n]) for n in PARAMETER_SCALARS])
+
+
+class Core:
+    """One body: the generated C core with its parameters, state and the three operations."""
+
+    def __init__(self, values: dict | None = None):
+        self.ffi, self.lib = library()
+        self.p = parameter_record(values)
+        self._block = self.ffi.new("eom_block *")
+        self.reset()
+
+    def reset(self):
+        self.lib.eom_block_init(self._block, self.ffi.from_buffer("double[]", self.p))
+
+    @property
+    def state(self) -> np.ndarray:
+        return np.frombuffer(self.ffi.buffer(self._block.x), dtype=float).copy()
+
+    @state.setter
+    def state(self, x):
+        x = np.asarray(x, dtype=float)
+        if x.shape != (N_STATES,) or not np.all(np.isfinite(x)):
+            raise ValueError(f"a state is {N_STATES} finite values, got {x!r}")
+        self.ffi.memmove(self._block.x, self.ffi.from_buffer("double[]", x), x.nbytes)
+
+    def outputs(self, u) -> np.ndarray:
+        y = np.empty(N_OUTPUTS)
+        self.lib.eom_block_outputs(self._block, self._doubles(u, N_INPUTS),
+                                   self.ffi.from_buffer("double[]", y))
+        return y
+
+    def update(self, u, T: float):
+        self.lib.eom_block_update(self._block, self._doubles(u, N_INPUTS), float(T))
+
+    def run(self, T, u, outputs=True, states=True):
+        """n samples at once: T (n,), u (n, 7) -> (y (n, 55) or None, x (n, 15) or None)."""
+        T = np.ascontiguousarray(T, dtype=float)
+        u = np.ascontiguousarray(np.broadcast_to(u, (len(T), N_INPUTS)), dtype=float)
+        y = np.empty((len(T), N_OUTPUTS)) if outputs else None
+        x = np.empty((len(T), N_STATES)) if states else None
+        buf = lambda a: self.ffi.from_buffer("double[]", a) if a is not None else self.ffi.NULL
+        self.lib.eom_run(self._block, len(T), buf(T), buf(u), buf(y), buf(x))
+        return y, x
+
+    def _doubles(self, v, n):
+        a = np.ascontiguousarray(v, dtype=float)
+        if a.shape != (n,):
+            raise ValueError(f"expected {n} values, got shape {a.shape}")
+        return self.ffi.from_buffer("double[]", a)
