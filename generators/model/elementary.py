@@ -5,12 +5,15 @@ Each function takes an ``ir.Builder`` and its arguments. On Python floats it com
 emit. Only ``+ - * /``, negation, comparisons, ``ir.eq/ne/both/either/select`` and
 ``ir.sqrt/fabs/fmin/fmax`` are used, so every language that rounds IEEE doubles to nearest
 without contracting ``a*b + c`` into an FMA computes the same bits. No libm is involved.
+Requirements on the targets: binary64 arithmetic rounded to nearest, no FMA contraction (C/C++
+need ``-ffp-contract=off``, which GCC does not default to), no x87 extended precision, no
+fast-math reassociation. NaN and infinite arguments are outside the contract.
 
 Accuracy (measured against glibc through Python's ``math``, see tests/test_elementary.py):
 at most 1 ulp everywhere in the working ranges
 
-* sin, cos: |x| <= 1e5 (the reduction is exact for |n| < 2^20, i.e. |x| < 1.6e6; beyond that
-  the results degrade and are not tested);
+* sin, cos: |x| <= 1e5 (the reduction stays exact while |n| < 2^20, i.e. |x| < 1.6e6, and
+  spot checks there are still within 1 ulp; far beyond that the results are garbage);
 * atan2: any finite y, x (ratios down to underflow and up to overflow, both signs, the axes;
   atan2(0, 0) = 0; the sign of a zero result and of a zero argument are not modelled);
 * asin: [-1, 1]. An argument outside [-1, 1] is clamped (returns +-pi/2) instead of NaN.
@@ -21,10 +24,12 @@ Techniques (published formulas; code and coefficients our own):
   into three 33-bit doubles P1, P2, P3 (n*Pk exact for |n| < 2^20) and a 53-bit tail P4; the
   partial differences are accumulated with exact TwoSum steps into a double-double (rh, rl),
   |rh| <= pi/4. Kernels: sin r = r + r^3 S(r^2) + rl (1 - r^2/2) and
-  cos r = w + (((1 - w) - r^2/2) + r^4 C(r^2) - rh rl) with w = 1 - r^2/2 (its rounding error
-  is recovered exactly). The quadrant m = n - 4 round(n/4) in -2..2 picks the result.
+  cos r = w + (((1 - w) - z/2 - zl/2) + z^2 C(z) - rh rl) with z + zl = rh^2 exactly (Dekker)
+  and w = 1 - z/2 (its rounding error (1 - w) - z/2 is recovered exactly). The quadrant
+  m = n - 4 round(n/4) in -2..2 picks the result. ``sincos`` gives both from one reduction
+  (bit-identical to sin and cos; use it where both are needed).
 * atan2: t = min/max of |y|, |x| in [0, 1] as a double-double (the division remainder is
-  computed exactly with Dekker's product after scaling by 2^-+512). For t < 7/32 the kernel
+  computed exactly with Dekker's product after scaling by 2^(+-512)). For t <= 7/32 the kernel
   atan v = v + v^3 A(v^2) is used directly; otherwise c = round(16 t)/16 and
   atan t = atan c + atan u, u = (t - c)/(1 + t c) with |u| <= 1/32, atan c stored as hi + lo
   (the denominator 1 + t c is formed exactly by splitting t). The quadrant is fixed with pi/2
@@ -32,9 +37,10 @@ Techniques (published formulas; code and coefficients our own):
 * asin: |x| <= 1/2: asin x = x + x^3 B(x^2); above: asin x = pi/2 - 2 asin s, s = sqrt((1-x)/2)
   with s split into a 26-bit head and a correction, (w - df^2)/(s + df).
 
-The polynomial coefficients were produced by ``generators/model/fit_elementary.py``
-(weighted least squares on Chebyshev nodes at 300 bits, coefficients rounded to doubles one at
-a time with refits); its printout is pasted below.
+The polynomial coefficients, the splits of pi/2 and pi and the atan table were produced by
+``generators/model/fit_elementary.py`` (weighted least squares on Chebyshev nodes at 300 bits,
+coefficients rounded to doubles one at a time with refits; degrees are the smallest that reach
+a fit error below 2^-57 of the result); its printout is pasted below.
 """
 from __future__ import annotations
 
@@ -153,36 +159,38 @@ def _pick(k, table, lo, hi):
 
 
 def _reduce(b, x):
-    """x = n*pi/2 + (rh + rl), |rh| <= pi/4 (+ a few ulps); returns (m, rh, rl), m = n mod 4
-    in -2..2."""
-    n = b.let("n", _round(x * INV_PIO2))
-    m = b.let("m", n - 4.0 * _round(n * 0.25))
-    a = b.let("ra", x - n * PIO2_1)              # exact
-    w2 = b.let("rw2", n * PIO2_2)                # exact
-    s1 = b.let("rs1", a - w2)                    # TwoSum a + (-w2)
-    v1 = b.let("rv1", s1 - a)
-    e1 = b.let("re1", (a - (s1 - v1)) - (w2 + v1))
-    w3 = b.let("rw3", n * PIO2_3)                # exact
-    s2 = b.let("rs2", s1 - w3)                   # TwoSum s1 + (-w3)
-    v2 = b.let("rv2", s2 - s1)
-    e2 = b.let("re2", (s1 - (s2 - v2)) - (w3 + v2))
-    tail = b.let("rt", (e1 + e2) - n * PIO2_4)
-    rh = b.let("rh", s2 + tail)                  # Fast2Sum
-    rl = b.let("rl", (s2 - rh) + tail)
+    """x = n*pi/2 + (rh + rl) with |rh| <= pi/4 (+ a few ulps when n*2/pi rounds across a
+    half); returns (m, rh, rl) where m = n - 4*round(n/4) is in -2..2 (n mod 4)."""
+    n = b.let("rd_n", _round(x * INV_PIO2))
+    m = b.let("rd_m", n - 4.0 * _round(n * 0.25))
+    a = b.let("rd_a", x - n * PIO2_1)                   # exact
+    w2 = b.let("rd_w2", n * PIO2_2)                     # exact
+    s1 = b.let("rd_s1", a - w2)                         # TwoSum: s1 + e1 = a - w2
+    v1 = b.let("rd_v1", s1 - a)
+    e1 = b.let("rd_e1", (a - (s1 - v1)) - (w2 + v1))
+    w3 = b.let("rd_w3", n * PIO2_3)                     # exact
+    s2 = b.let("rd_s2", s1 - w3)                        # TwoSum: s2 + e2 = s1 - w3
+    v2 = b.let("rd_v2", s2 - s1)
+    e2 = b.let("rd_e2", (s1 - (s2 - v2)) - (w3 + v2))
+    tail = b.let("rd_t", (e1 + e2) - n * PIO2_4)
+    rh = b.let("rd_rh", s2 + tail)                      # Fast2Sum
+    rl = b.let("rd_rl", (s2 - rh) + tail)
     return m, rh, rl
 
 
 def _kernels(b, x):
+    """(m, sin r, cos r) for the reduced argument r of x."""
     m, rh, rl = _reduce(b, x)
-    z = b.let("z", rh * rh)
-    s = b.let("ks", rh + (z * rh * _horner(z, SIN) + rl * (1.0 - 0.5 * z)))
-    g = b.let("kg", rh * SPLIT)                  # Dekker: z + zl = rh*rh exactly
-    h = b.let("kh", g - (g - rh))
-    l = b.let("kl", rh - h)
-    zl = b.let("kzl", ((h * h - z) + 2.0 * h * l) + l * l)
-    hz = b.let("hz", 0.5 * z)
-    w = b.let("kw", 1.0 - hz)
-    c = b.let("kc", w + ((((1.0 - w) - hz) - 0.5 * zl) + (z * z * _horner(z, COS) - rh * rl)))
+    z = b.let("sc_z", rh * rh)
+    s = b.let("sc_s", rh + (z * rh * _horner(z, SIN) + rl * (1.0 - 0.5 * z)))
+    g = b.let("sc_g", rh * SPLIT)                       # Dekker: z + zl = rh*rh exactly
+    h = b.let("sc_h", g - (g - rh))
+    lo = b.let("sc_l", rh - h)
+    zl = b.let("sc_zl", ((h * h - z) + 2.0 * h * lo) + lo * lo)
+    hz = b.let("sc_hz", 0.5 * z)
+    w = b.let("sc_w", 1.0 - hz)                         # (1 - w) - hz: w's rounding error
+    c = b.let("sc_c", w + ((((1.0 - w) - hz) - 0.5 * zl)
+                           + (z * z * _horner(z, COS) - rh * rl)))
     return m, s, c
 
 
@@ -210,77 +218,84 @@ def sincos(b, x):
 
 
 def _atan_pos(b, t, tl):
-    """atan(t + tl) for 0 <= t <= 1 as (S, T): S a double and T a small tail."""
-    k = b.let("ak", _round(t * 16.0))
-    direct = k < ATAN_K0 - 0.5                   # t <= 7/32
-    c = b.let("ac", k * 0.0625)
-    t1 = b.let("at1", (t + 32.0) - 32.0)         # t on a 2^-47 grid: t1*c and 1 + t1*c exact
-    t2 = b.let("at2", t - t1)
-    dh = b.let("adh", 1.0 + t1 * c)
-    dl = b.let("adl", (t2 + tl) * c)
-    u = b.let("au", (t - c) / dh)                # t - c exact (Sterbenz)
-    uc = b.let("auc", (tl - u * dl) / dh)
-    v = b.let("av", ir.select(direct, t, u))
-    vc = b.let("avc", ir.select(direct, tl, uc))
-    ahi = b.let("aah", ir.select(direct, 0.0, _pick(k, [h for h, _ in ATAN_TABLE], ATAN_K0, 16)))
-    alo = b.let("aal", ir.select(direct, 0.0, _pick(k, [l for _, l in ATAN_TABLE], ATAN_K0, 16)))
-    z = b.let("az", v * v)
-    p = b.let("ap", v * z * _horner(z, ATAN))
-    s = b.let("as", ahi + v)                     # Fast2Sum, |ahi| >= |v| or ahi = 0
-    e = b.let("ae", (ahi - s) + v)
-    tail = b.let("at", e + (alo + ((vc - vc * z) + p)))
+    """atan(t + tl) for 0 <= t <= 1, |tl| <= ulp(t), as (s, tail): a double and a small tail."""
+    k = b.let("at_k", _round(t * 16.0))
+    direct = k < ATAN_K0 - 0.5                          # t <= 7/32: no table step
+    c = b.let("at_c", k * 0.0625)
+    t1 = b.let("at_t1", (t + 32.0) - 32.0)              # t on a 2^-47 grid: t1*c, 1 + t1*c exact
+    t2 = b.let("at_t2", t - t1)
+    dh = b.let("at_dh", 1.0 + t1 * c)
+    dl = b.let("at_dl", (t2 + tl) * c)
+    u = b.let("at_u", (t - c) / dh)                     # t - c exact (Sterbenz); |u| <= 1/32
+    uc = b.let("at_uc", (tl - u * dl) / dh)             # u + uc = (t + tl - c)/(1 + (t + tl)c)
+    v = b.let("at_v", ir.select(direct, t, u))
+    vc = b.let("at_vc", ir.select(direct, tl, uc))
+    his = [h for h, _ in ATAN_TABLE]
+    los = [lo for _, lo in ATAN_TABLE]
+    ahi = b.let("at_ah", ir.select(direct, 0.0, _pick(k, his, ATAN_K0, 16)))
+    alo = b.let("at_al", ir.select(direct, 0.0, _pick(k, los, ATAN_K0, 16)))
+    z = b.let("at_z", v * v)
+    p = b.let("at_p", v * z * _horner(z, ATAN))
+    s = b.let("at_s", ahi + v)                          # Fast2Sum: |ahi| >= |v| or ahi = 0
+    e = b.let("at_e", (ahi - s) + v)
+    tail = b.let("at_tail", e + (alo + ((vc - vc * z) + p)))
     return s, tail
 
 
 def atan2(b, y, x):
-    ax = b.let("tx", ir.fabs(x))
-    ay = b.let("ty", ir.fabs(y))
+    ax = b.let("at2_ax", ir.fabs(x))
+    ay = b.let("at2_ay", ir.fabs(y))
     swap = ay > ax
-    big = b.let("tb", ir.fmax(ax, ay))
-    small = b.let("tsm", ir.fmin(ax, ay))
-    bg = b.let("tbg", ir.select(ir.eq(big, 0.0), 1.0, big))
-    t = b.let("tt", small / bg)
-    # remainder small - t*bg, exactly, on operands scaled into a safe exponent range
-    sc = b.let("tk", ir.select(bg > TWO_P512, TWO_M512, ir.select(bg < TWO_M512, TWO_P512, 1.0)))
-    bs = b.let("tbs", bg * sc)
-    ss = b.let("tss", small * sc)
-    g1 = b.let("tg1", t * SPLIT)
-    th = b.let("tth", g1 - (g1 - t))
-    tlo = b.let("ttl", t - th)
-    g2 = b.let("tg2", bs * SPLIT)
-    bh = b.let("tbh", g2 - (g2 - bs))
-    bl = b.let("tbl", bs - bh)
-    pr = b.let("tp", t * bs)
-    err = b.let("tpe", ((th * bh - pr) + th * bl + tlo * bh) + tlo * bl)
-    tl = b.let("tlo", ir.select(t >= TWO_M60, ((ss - pr) - err) / bs, 0.0))
+    big = b.let("at2_big", ir.fmax(ax, ay))
+    small = b.let("at2_small", ir.fmin(ax, ay))
+    bg = b.let("at2_bg", ir.select(ir.eq(big, 0.0), 1.0, big))
+    t = b.let("at2_t", small / bg)
+    # The remainder small - t*bg, exactly (Dekker's product), on operands scaled by a power of
+    # two into a range where the splitting neither overflows nor underflows; it is only used
+    # when t >= 2^-60 (below, atan t = t to far beyond double precision).
+    sc = b.let("at2_sc", ir.select(bg > TWO_P512, TWO_M512,
+                                   ir.select(bg < TWO_M512, TWO_P512, 1.0)))
+    bs = b.let("at2_bs", bg * sc)
+    ss = b.let("at2_ss", small * sc)
+    g1 = b.let("at2_g1", t * SPLIT)
+    th = b.let("at2_th", g1 - (g1 - t))
+    tlo = b.let("at2_tlo", t - th)
+    g2 = b.let("at2_g2", bs * SPLIT)
+    bh = b.let("at2_bh", g2 - (g2 - bs))
+    bl = b.let("at2_bl", bs - bh)
+    pr = b.let("at2_p", t * bs)
+    pe = b.let("at2_pe", ((th * bh - pr) + th * bl + tlo * bh) + tlo * bl)
+    tl = b.let("at2_tl", ir.select(t >= TWO_M60, ((ss - pr) - pe) / bs, 0.0))
     s, tail = _atan_pos(b, t, tl)
+    # result = K + sg*(s + tail): K = 0 (x >= 0, |y| <= |x|), pi (x < 0), pi/2 (|y| > |x|)
     neg_x = x < 0.0
-    khi = b.let("qh", ir.select(swap, PIO2_HI, ir.select(neg_x, PI_HI, 0.0)))
-    klo = b.let("ql", ir.select(swap, PIO2_LO, ir.select(neg_x, PI_LO, 0.0)))
-    sg = b.let("qs", ir.select(swap, ir.select(neg_x, 1.0, -1.0), ir.select(neg_x, -1.0, 1.0)))
-    ss2 = b.let("qa", sg * s)
-    st = b.let("qt", sg * tail)
-    s2 = b.let("qb", khi + ss2)                  # Fast2Sum, |khi| >= |ss2| or khi = 0
-    e2 = b.let("qe", (khi - s2) + ss2)
-    r = b.let("qr", s2 + (e2 + (klo + st)))
+    khi = b.let("at2_kh", ir.select(swap, PIO2_HI, ir.select(neg_x, PI_HI, 0.0)))
+    klo = b.let("at2_kl", ir.select(swap, PIO2_LO, ir.select(neg_x, PI_LO, 0.0)))
+    sg = b.let("at2_sg", ir.select(swap, ir.select(neg_x, 1.0, -1.0),
+                                   ir.select(neg_x, -1.0, 1.0)))
+    qs = b.let("at2_qs", sg * s)
+    qt = b.let("at2_qt", sg * tail)
+    s2 = b.let("at2_s2", khi + qs)                      # Fast2Sum: |khi| >= |qs| or khi = 0
+    e2 = b.let("at2_e2", (khi - s2) + qs)
+    r = b.let("at2_r", s2 + (e2 + (klo + qt)))
     return ir.select(y < 0.0, -r, r)
 
 
 def asin(b, x):
-    ax = b.let("sx", ir.fmin(ir.fabs(x), 1.0))
+    ax = b.let("as_ax", ir.fmin(ir.fabs(x), 1.0))
     big = ax > 0.5
-    w = b.let("sw", (1.0 - ax) * 0.5)           # exact for ax >= 1/2
-    s = b.let("ss", ir.sqrt(w))
-    v = b.let("sv", ir.select(big, s, ax))
-    z = b.let("sz", v * v)
-    p = b.let("sp", v * z * _horner(z, ASIN))
-    g = b.let("sg", s * SPLIT)
-    df = b.let("sd", g - (g - s))                # 26-bit head of s: df*df exact
-    den = b.let("sn", s + df)
-    c = b.let("sc", (w - df * df) / ir.select(ir.eq(den, 0.0), 1.0, den))
-    hi = b.let("sh", PIO2_HI - 2.0 * df)        # Fast2Sum
-    e = b.let("se", (PIO2_HI - hi) - 2.0 * df)
-    r = b.let("sr", ir.select(big, hi + (e + ((PIO2_LO - 2.0 * c) - 2.0 * p)), ax + p))
+    w = b.let("as_w", (1.0 - ax) * 0.5)                 # exact for ax >= 1/2; >= 0 always
+    s = b.let("as_s", ir.sqrt(w))
+    v = b.let("as_v", ir.select(big, s, ax))            # |v| <= 1/2
+    z = b.let("as_z", v * v)
+    p = b.let("as_p", v * z * _horner(z, ASIN))         # asin v = v + p
+    g = b.let("as_g", s * SPLIT)
+    df = b.let("as_df", g - (g - s))                    # 26-bit head of s: df*df exact
+    den = b.let("as_den", s + df)
+    c = b.let("as_c", (w - df * df) / ir.select(ir.eq(den, 0.0), 1.0, den))  # sqrt w = df + c
+    hi = b.let("as_hi", PIO2_HI - 2.0 * df)             # Fast2Sum
+    e = b.let("as_e", (PIO2_HI - hi) - 2.0 * df)
+    r = b.let("as_r", ir.select(big, hi + (e + ((PIO2_LO - 2.0 * c) - 2.0 * p)), ax + p))
     return ir.select(x < 0.0, -r, r)
 
 

@@ -1,0 +1,79 @@
+"""C++ target: eom6dof_block.hpp / .cpp (C++17, class eom6dof::Block over std::array) and a
+harness."""
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+from generators import ir
+from generators.ir import Loop
+from generators.targets.printer import environment, header_lines, wrap_comment
+from generators.targets.scopes import DeclaringPrinter
+
+TEMPLATES = Path(__file__).parent / "templates"
+CXXFLAGS = ["-std=c++17", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra",
+            "-Wpedantic", "-Werror"]
+
+
+class CppPrinter(DeclaringPrinter):
+    natives = {"sqrt": "std::sqrt", "abs": "std::fabs", "min": "eom_min", "max": "eom_max"}
+
+    def declaration(self, name, mutable):
+        return f"{'' if mutable else 'const '}double {name}"
+
+    def statements(self, body, arrays, level=1, depth=0):
+        lines, pad = [], self.indent * level
+        for s in body:
+            if isinstance(s, Loop):
+                i = f"i{depth}"
+                count = self.loop_count(s.count)
+                lines.append(f"{pad}for (long {i} = 0; {i} < {count}; ++{i}) {{")
+                lines += self.statements(s.body, arrays, level + 1, depth + 1)
+                lines.append(pad + "}")
+            else:
+                lines += super().statements([s], arrays, level, depth)
+        return lines
+
+    def signature(self, k: ir.Kernel, scope: str = "") -> str:
+        read = self.arrays_read(k)
+        args = []
+        for a in k.arrays:
+            if a.output:
+                continue
+            name = a.name if a.name in read else f"/*{a.name}*/"
+            args.append(f"double {name}" if a.scalar
+                        else f"const std::array<double, {a.size}>& {name}")
+        out = self.result(k)
+        return f"std::array<double, {out.size}> {scope}{k.name}({', '.join(args)})"
+
+    def result(self, k: ir.Kernel) -> ir.Array:
+        return next(a for a in k.arrays if a.output)
+
+
+def _sizes(module) -> dict:
+    return {a.name: a.size for k in module.kernels for a in k.arrays}
+
+
+def render(module) -> dict:
+    if not module.folded:
+        raise ValueError("the cpp target exports folded parameters only")
+    p = CppPrinter(module)
+    env = environment(TEMPLATES)
+    ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "cpp"), "// "),
+               natives=p.natives_used(), sizes=_sizes(module), wrap=wrap_comment)
+    return {name: env.get_template(name + ".jinja").render(**ctx)
+            for name in ("eom6dof_block.hpp", "eom6dof_block.cpp", "harness.cpp")}
+
+
+def compile_command(folder: Path) -> list:
+    folder = Path(folder)
+    return ["g++", *CXXFLAGS, "-o", str(folder / "harness"), str(folder / "harness.cpp"),
+            str(folder / "eom6dof_block.cpp")]
+
+
+def harness(folder: Path) -> list:
+    argv = compile_command(folder)
+    done = subprocess.run(argv, capture_output=True, text=True)
+    if done.returncode:
+        raise RuntimeError(f"{' '.join(argv)} failed:\n{done.stderr}")
+    return [str(Path(folder) / "harness")]
