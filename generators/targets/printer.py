@@ -101,7 +101,7 @@ class Printer:
 
     def logic(self, op: str, args: list) -> str:
         if op == "not":
-            return f"{self.logic_ops['not']}{args[0]}"
+            return f"{self.logic_ops['not']}({args[0]})"
         return f" {self.logic_ops[op]} ".join(args)
 
     def expr(self, e: ir.Expr, arrays: dict | None = None) -> str:
