@@ -1,0 +1,813 @@
+/*
+ * FMI 2.0 Co-Simulation glue over the generated core (eom_core.h, runtime parameter record).
+ *
+ * Hand-written: the state machine, get/set by value reference, parameter checks with logged
+ * reasons, the sample timing of MATH.md ("One sample, and when samples happen"), FMU states and
+ * their serialization. Everything about the interface (value references, GUID, start values,
+ * record indices, log categories) comes from the generated eom_fmu_config.h; the FMI headers come
+ * from the importer. One instance struct, no globals, no mutable static data; every allocation
+ * goes through the importer's allocateMemory/freeMemory callbacks.
+ *
+ * A refused call (illegal call sequence, unknown or read-only value reference) changes nothing.
+ * A failed fmi2ExitInitializationMode or fmi2DoStep leaves the instance in the error state with
+ * its previous state kept: fmi2SetFMUstate or fmi2Reset leaves it again.
+ */
+#include <float.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "eom_core.h"
+#include "eom_fmu_config.h"
+
+typedef enum {
+    START = 0, /* no instance: only for the messages */
+    INSTANTIATED = 1 << 0,
+    INITIALIZATION_MODE = 1 << 1,
+    STEP_COMPLETE = 1 << 2,
+    STEP_FAILED = 1 << 3,
+    TERMINATED = 1 << 4,
+    ERROR_STATE = 1 << 5
+} phase;
+
+#define ANY_LIVE (INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE | STEP_FAILED | TERMINATED \
+                  | ERROR_STATE)
+#define READABLE (INITIALIZATION_MODE | STEP_COMPLETE | STEP_FAILED | TERMINATED | ERROR_STATE)
+
+/* Everything an FMU state holds: plain numbers, no pointers. */
+typedef struct {
+    double phase;          /* a phase value */
+    double start_time;     /* t_start: the first hit and the time of the initial state */
+    double time;           /* the current communication point */
+    double next_hit;       /* sample_time > 0: index j of the next hit t_start + j*Ts */
+    double holding;        /* 1: between hits, the outputs read are held_outputs */
+    double p[EOM_N_PARAMETERS];
+    double d[EOM_N_DERIVED > 0 ? EOM_N_DERIVED : 1];
+    double x[EOM_N_STATES];
+    double u[EOM_N_INPUTS];
+    double held_outputs[EOM_N_OUTPUTS];
+} model_state;
+
+#define STATE_DOUBLES (sizeof(model_state) / sizeof(double))
+
+typedef struct {
+    fmi2CallbackLogger logger;
+    fmi2CallbackAllocateMemory allocate;
+    fmi2CallbackFreeMemory release;
+    fmi2ComponentEnvironment environment;
+    char *name;
+    int logging[FMU_N_LOG_CATEGORIES];
+    model_state s;
+} instance;
+
+/* an FMU state handed out by fmi2GetFMUstate */
+#define SNAPSHOT_MAGIC 0x454f4d36u /* "EOM6" */
+typedef struct {
+    unsigned magic;
+    model_state s;
+} snapshot;
+
+/* ---------------------------------------------------------------- logging */
+static void log_text(const instance *c, int category, fmi2Status status, const char *text)
+{
+    char clean[1024];
+    size_t k;
+    if (!c->logger || !c->logging[category]) return;
+    /* the logger treats the message as a format and #r..# as a value reference: neither here */
+    for (k = 0; text[k] && k + 1 < sizeof clean; ++k)
+        clean[k] = (text[k] == '%' || text[k] == '#') ? '?' : text[k];
+    clean[k] = '\0';
+    c->logger(c->environment, c->name, status, fmu_log_categories[category], clean);
+}
+
+static fmi2Status fail(const instance *c, const char *function, const char *why)
+{
+    char text[1024];
+    snprintf(text, sizeof text, "%s: %s", function, why);
+    log_text(c, FMU_LOG_STATUSERROR, fmi2Error, text);
+    return fmi2Error;
+}
+
+static const char *phase_name(int ph)
+{
+    switch (ph) {
+    case INSTANTIATED: return "Instantiated";
+    case INITIALIZATION_MODE: return "InitializationMode";
+    case STEP_COMPLETE: return "StepComplete";
+    case STEP_FAILED: return "StepFailed";
+    case TERMINATED: return "Terminated";
+    case ERROR_STATE: return "Error";
+    default: return "unknown";
+    }
+}
+
+/* 1 when the instance's state allows the call; logs "illegal call sequence" otherwise */
+static int allowed(const instance *c, const char *function, int states)
+{
+    char why[256];
+    if (!c) return 0;
+    if ((int)c->s.phase & states) return 1;
+    snprintf(why, sizeof why, "illegal call sequence: not allowed in the %s state",
+             phase_name((int)c->s.phase));
+    fail(c, function, why);
+    return 0;
+}
+
+/* ---------------------------------------------------------------- values */
+static int finite_all(const double *v, size_t n)
+{
+    size_t k;
+    for (k = 0; k < n; ++k)
+        if (!isfinite(v[k])) return 0;
+    return 1;
+}
+
+static int in_range(fmi2ValueReference vr, unsigned first, unsigned n)
+{
+    return vr >= first && vr - first < n;
+}
+
+static int is_input(fmi2ValueReference vr)
+{
+    return in_range(vr, FMU_VR_FIRST_INPUT, EOM_N_INPUTS);
+}
+
+static int is_output(fmi2ValueReference vr)
+{
+    return in_range(vr, FMU_VR_FIRST_OUTPUT, EOM_N_OUTPUTS);
+}
+
+static int is_real_parameter(fmi2ValueReference vr)
+{
+    return in_range(vr, FMU_VR_FIRST_PARAMETER, EOM_N_PARAMETERS)
+           && !fmu_parameter_is_integer[vr - FMU_VR_FIRST_PARAMETER];
+}
+
+static int is_integer_parameter(fmi2ValueReference vr)
+{
+    return in_range(vr, FMU_VR_FIRST_PARAMETER, EOM_N_PARAMETERS)
+           && fmu_parameter_is_integer[vr - FMU_VR_FIRST_PARAMETER];
+}
+
+/* The message of a broken rule (status k of eom_check_parameters): parameter, value, rule. */
+static void rule_message(const double p[EOM_N_PARAMETERS], int k, char *text, size_t size)
+{
+    const char *name = eom_rule_parameter[k - 1];
+    int scalar = eom_rule_scalar[k - 1];
+    size_t used, n = strlen(name);
+    int i, first = 1;
+    if (scalar >= 0) {
+        snprintf(text, size, "%s = %.17g %s", eom_parameter_names[scalar], p[scalar],
+                 eom_rule_text[k - 1]);
+        return;
+    }
+    used = (size_t)snprintf(text, size, "%s = [", name);
+    for (i = 0; i < EOM_N_PARAMETERS && used < size; ++i) {
+        if (strncmp(eom_parameter_names[i], name, n) != 0 || eom_parameter_names[i][n] != '[')
+            continue;
+        used += (size_t)snprintf(text + used, size - used, "%s%.17g", first ? "" : ", ", p[i]);
+        first = 0;
+    }
+    if (used < size) snprintf(text + used, size - used, "] %s", eom_rule_text[k - 1]);
+}
+
+/* The first broken parameter rule (0: none); its message in text. */
+static int broken_rule(const double p[EOM_N_PARAMETERS], char *text, size_t size)
+{
+    double status = 0.0;
+    eom_check_parameters(p, &status);
+    if (status != 0.0) rule_message(p, (int)status, text, size);
+    return (int)status;
+}
+
+/* The warnings of generators/model/rules.py warnings(), from the record. */
+static void log_warnings(const instance *c)
+{
+    char text[512];
+    const double *p = c->s.p;
+    double m0 = p[FMU_P_INITIAL_MASS], me = p[FMU_P_EMPTY_MASS], mf = p[FMU_P_FULL_MASS];
+    if (!(me <= m0 && m0 <= mf)) {
+        snprintf(text, sizeof text, "initial_mass = %.17g is outside [empty_mass, full_mass] = "
+                 "[%.17g, %.17g]; it is clamped into it", m0, me, mf);
+        log_text(c, FMU_LOG_STATUSWARNING, fmi2Warning, text);
+    }
+    if (FMU_UNITS == FMU_UNITS_ENGLISH
+        && p[FMU_P_EQUATORIAL_RADIUS] == FMU_METRIC_EQUATORIAL_RADIUS) {
+        snprintf(text, sizeof text, "units is English but equatorial_radius is still the metric "
+                 "WGS84 value %.17g (m); give R in ft", FMU_METRIC_EQUATORIAL_RADIUS);
+        log_text(c, FMU_LOG_STATUSWARNING, fmi2Warning, text);
+    }
+}
+
+static double sample_time(const model_state *s) { return s->p[FMU_P_SAMPLE_TIME]; }
+
+static double hit_time(const model_state *s, double j)
+{
+    return s->start_time + j * sample_time(s);
+}
+
+/* sample_time > 0: is the current communication point a hit (within 1e-9 Ts)? */
+static int at_hit(const model_state *s)
+{
+    double ts = sample_time(s);
+    return fabs(hit_time(s, s->next_hit) - s->time) <= 1e-9 * ts;
+}
+
+/* The outputs as read now: g(x, u), or the held y_j between hits. */
+static void current_outputs(const model_state *s, double y[EOM_N_OUTPUTS])
+{
+    if (s->holding != 0.0 && !at_hit(s))
+        memcpy(y, s->held_outputs, sizeof s->held_outputs);
+    else
+        eom_outputs(s->p, s->d, s->x, s->u, y);
+}
+
+/* Initialization mode: the initial state of the parameters as currently set. */
+static int initial_state(const instance *c, model_state *s, const char *function)
+{
+    char why[768];
+    if (broken_rule(s->p, why, sizeof why)) {
+        fail(c, function, why);
+        return 0;
+    }
+    eom_prepare(s->p, s->d);
+    eom_initialize(s->p, s->d, s->x);
+    s->time = s->start_time;
+    s->next_hit = 0.0;
+    s->holding = 0.0;
+    if (!finite_all(s->x, EOM_N_STATES)) {
+        fail(c, function, "the initial state is not finite");
+        return 0;
+    }
+    return 1;
+}
+
+static void reset_values(model_state *s)
+{
+    memset(s, 0, sizeof *s);
+    s->phase = INSTANTIATED;
+    memcpy(s->p, fmu_parameter_start, sizeof s->p);
+}
+
+/* ---------------------------------------------------------------- inquiry, logging */
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean on, size_t n,
+                               const fmi2String categories[])
+{
+    instance *c = (instance *)component;
+    int flags[FMU_N_LOG_CATEGORIES];
+    size_t i;
+    int k;
+    if (!allowed(c, "fmi2SetDebugLogging", ANY_LIVE)) return fmi2Error;
+    for (k = 0; k < FMU_N_LOG_CATEGORIES; ++k) flags[k] = n == 0 ? on != fmi2False : c->logging[k];
+    for (i = 0; i < n; ++i) {
+        for (k = 0; k < FMU_N_LOG_CATEGORIES; ++k)
+            if (categories[i] && strcmp(categories[i], fmu_log_categories[k]) == 0) break;
+        if (k == FMU_N_LOG_CATEGORIES) return fail(c, "fmi2SetDebugLogging", "unknown category");
+        flags[k] = on != fmi2False;
+    }
+    memcpy(c->logging, flags, sizeof flags);
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- life cycle */
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
+                              fmi2String resources, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    instance probe, *c;
+    size_t length;
+    int k;
+    (void)resources;
+    (void)visible;
+    if (!functions || !functions->allocateMemory || !functions->freeMemory || !name) return NULL;
+    memset(&probe, 0, sizeof probe);
+    probe.logger = functions->logger;
+    probe.environment = functions->componentEnvironment;
+    probe.name = (char *)name;
+    for (k = 0; k < FMU_N_LOG_CATEGORIES; ++k) probe.logging[k] = loggingOn != fmi2False;
+    if (type != fmi2CoSimulation) {
+        fail(&probe, "fmi2Instantiate", "this FMU is Co-Simulation only");
+        return NULL;
+    }
+    if (!guid || strcmp(guid, FMU_GUID) != 0) {
+        fail(&probe, "fmi2Instantiate", "the GUID does not match this FMU's modelDescription.xml "
+             "(" FMU_GUID ")");
+        return NULL;
+    }
+    c = (instance *)functions->allocateMemory(1, sizeof *c);
+    length = strlen(name) + 1;
+    probe.name = c ? (char *)functions->allocateMemory(length, 1) : NULL;
+    if (!c || !probe.name) {
+        if (c) functions->freeMemory(c);
+        return NULL;
+    }
+    memcpy(probe.name, name, length);
+    probe.allocate = functions->allocateMemory;
+    probe.release = functions->freeMemory;
+    *c = probe;
+    reset_values(&c->s);
+    return c;
+}
+
+void fmi2FreeInstance(fmi2Component component)
+{
+    instance *c = (instance *)component;
+    fmi2CallbackFreeMemory release;
+    if (!c) return;
+    release = c->release;
+    release(c->name);
+    release(c);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean toleranceDefined,
+                               fmi2Real tolerance, fmi2Real startTime, fmi2Boolean stopTimeDefined,
+                               fmi2Real stopTime)
+{
+    instance *c = (instance *)component;
+    (void)toleranceDefined;
+    (void)tolerance;
+    if (!allowed(c, "fmi2SetupExperiment", INSTANTIATED)) return fmi2Error;
+    if (!isfinite(startTime)) return fail(c, "fmi2SetupExperiment", "startTime is not finite");
+    if (stopTimeDefined && !(stopTime >= startTime))
+        return fail(c, "fmi2SetupExperiment", "stopTime is before startTime");
+    c->s.start_time = startTime;
+    c->s.time = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component component)
+{
+    instance *c = (instance *)component;
+    if (!allowed(c, "fmi2EnterInitializationMode", INSTANTIATED)) return fmi2Error;
+    c->s.phase = INITIALIZATION_MODE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component component)
+{
+    instance *c = (instance *)component;
+    char text[256];
+    if (!allowed(c, "fmi2ExitInitializationMode", INITIALIZATION_MODE)) return fmi2Error;
+    if (!initial_state(c, &c->s, "fmi2ExitInitializationMode")) {
+        c->s.phase = ERROR_STATE;
+        return fmi2Error;
+    }
+    log_warnings(c);
+    c->s.phase = STEP_COMPLETE;
+    snprintf(text, sizeof text, "initialized at t = %.17g", c->s.start_time);
+    log_text(c, FMU_LOG_EVENTS, fmi2OK, text);
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component component)
+{
+    instance *c = (instance *)component;
+    if (!allowed(c, "fmi2Terminate", STEP_COMPLETE | STEP_FAILED)) return fmi2Error;
+    c->s.phase = TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component component)
+{
+    instance *c = (instance *)component;
+    if (!allowed(c, "fmi2Reset", ANY_LIVE)) return fmi2Error;
+    reset_values(&c->s);
+    log_text(c, FMU_LOG_EVENTS, fmi2OK, "reset to the instantiated state");
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- get and set */
+fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[], size_t n,
+                       fmi2Real value[])
+{
+    instance *c = (instance *)component;
+    model_state initial;
+    const model_state *s;
+    double y[EOM_N_OUTPUTS];
+    int have_outputs = 0;
+    size_t i;
+    if (!allowed(c, "fmi2GetReal", READABLE)) return fmi2Error;
+    s = &c->s;
+    for (i = 0; i < n; ++i) {
+        if (is_output(vr[i]) && !have_outputs) {
+            if ((int)s->phase == INITIALIZATION_MODE) {
+                initial = c->s;
+                if (!initial_state(c, &initial, "fmi2GetReal")) return fmi2Error;
+                s = &initial;
+            }
+            current_outputs(s, y);
+            have_outputs = 1;
+        }
+        if (is_input(vr[i])) value[i] = s->u[vr[i] - FMU_VR_FIRST_INPUT];
+        else if (is_output(vr[i])) value[i] = y[vr[i] - FMU_VR_FIRST_OUTPUT];
+        else if (is_real_parameter(vr[i])) value[i] = s->p[vr[i] - FMU_VR_FIRST_PARAMETER];
+        else if (vr[i] == FMU_VR_TIME) value[i] = s->time;
+        else return fail(c, "fmi2GetReal", "unknown value reference (not a Real variable)");
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component component, const fmi2ValueReference vr[], size_t n,
+                          fmi2Integer value[])
+{
+    instance *c = (instance *)component;
+    size_t i;
+    if (!allowed(c, "fmi2GetInteger", READABLE)) return fmi2Error;
+    for (i = 0; i < n; ++i) {
+        if (is_integer_parameter(vr[i]))
+            value[i] = (fmi2Integer)c->s.p[vr[i] - FMU_VR_FIRST_PARAMETER];
+        else if (vr[i] == FMU_VR_UNITS) value[i] = FMU_UNITS;
+        else return fail(c, "fmi2GetInteger", "unknown value reference (not an Integer variable)");
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component component, const fmi2ValueReference vr[], size_t n,
+                          fmi2Boolean value[])
+{
+    instance *c = (instance *)component;
+    (void)vr;
+    (void)value;
+    if (!allowed(c, "fmi2GetBoolean", READABLE)) return fmi2Error;
+    return n ? fail(c, "fmi2GetBoolean", "unknown value reference (no Boolean variables)") : fmi2OK;
+}
+
+fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueReference vr[], size_t n,
+                         fmi2String value[])
+{
+    instance *c = (instance *)component;
+    (void)vr;
+    (void)value;
+    if (!allowed(c, "fmi2GetString", READABLE)) return fmi2Error;
+    return n ? fail(c, "fmi2GetString", "unknown value reference (no String variables)") : fmi2OK;
+}
+
+/* Where value reference vr may be written now: inputs before and after initialization,
+   parameters (fixed) only before the end of initialization. */
+static double *settable(instance *c, fmi2ValueReference vr, int integer, const char *function)
+{
+    int before_end = (int)c->s.phase & (INSTANTIATED | INITIALIZATION_MODE);
+    if (!integer && is_input(vr)) return &c->s.u[vr - FMU_VR_FIRST_INPUT];
+    if (integer ? is_integer_parameter(vr) : is_real_parameter(vr)) {
+        if (before_end) return &c->s.p[vr - FMU_VR_FIRST_PARAMETER];
+        fail(c, function, "a fixed parameter cannot be set after initialization");
+        return NULL;
+    }
+    if (is_output(vr) || vr == FMU_VR_TIME || vr == FMU_VR_UNITS)
+        fail(c, function, vr == FMU_VR_UNITS ? "units is a build-time constant (read only)"
+                                             : "an output or the time cannot be set");
+    else
+        fail(c, function, integer ? "unknown value reference (not an Integer variable)"
+                                  : "unknown value reference (not a Real variable)");
+    return NULL;
+}
+
+#define SETTABLE (INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE)
+
+fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[], size_t n,
+                       const fmi2Real value[])
+{
+    instance *c = (instance *)component;
+    size_t i;
+    if (!allowed(c, "fmi2SetReal", SETTABLE)) return fmi2Error;
+    for (i = 0; i < n; ++i)  /* check every reference first: a refused call changes nothing */
+        if (!settable(c, vr[i], 0, "fmi2SetReal")) return fmi2Error;
+    for (i = 0; i < n; ++i) *settable(c, vr[i], 0, "fmi2SetReal") = value[i];
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueReference vr[], size_t n,
+                          const fmi2Integer value[])
+{
+    instance *c = (instance *)component;
+    size_t i;
+    if (!allowed(c, "fmi2SetInteger", SETTABLE)) return fmi2Error;
+    for (i = 0; i < n; ++i)
+        if (!settable(c, vr[i], 1, "fmi2SetInteger")) return fmi2Error;
+    for (i = 0; i < n; ++i) *settable(c, vr[i], 1, "fmi2SetInteger") = (double)value[i];
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component component, const fmi2ValueReference vr[], size_t n,
+                          const fmi2Boolean value[])
+{
+    instance *c = (instance *)component;
+    (void)vr;
+    (void)value;
+    if (!allowed(c, "fmi2SetBoolean", SETTABLE)) return fmi2Error;
+    return n ? fail(c, "fmi2SetBoolean", "unknown value reference (no Boolean variables)") : fmi2OK;
+}
+
+fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[], size_t n,
+                         const fmi2String value[])
+{
+    instance *c = (instance *)component;
+    (void)vr;
+    (void)value;
+    if (!allowed(c, "fmi2SetString", SETTABLE)) return fmi2Error;
+    return n ? fail(c, "fmi2SetString", "unknown value reference (no String variables)") : fmi2OK;
+}
+
+/* ---------------------------------------------------------------- FMU states */
+#define ANY_STATE_CALL ANY_LIVE
+
+fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state)
+{
+    instance *c = (instance *)component;
+    snapshot *shot;
+    if (!allowed(c, "fmi2GetFMUstate", ANY_STATE_CALL)) return fmi2Error;
+    if (!state) return fail(c, "fmi2GetFMUstate", "no place for the state (NULL)");
+    shot = (snapshot *)*state;
+    if (shot && shot->magic != SNAPSHOT_MAGIC)
+        return fail(c, "fmi2GetFMUstate", "not an FMU state of this FMU");
+    if (!shot) shot = (snapshot *)c->allocate(1, sizeof *shot);
+    if (!shot) return fail(c, "fmi2GetFMUstate", "out of memory");
+    shot->magic = SNAPSHOT_MAGIC;
+    shot->s = c->s;
+    *state = shot;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate state)
+{
+    instance *c = (instance *)component;
+    const snapshot *shot = (const snapshot *)state;
+    if (!allowed(c, "fmi2SetFMUstate", ANY_STATE_CALL)) return fmi2Error;
+    if (!shot || shot->magic != SNAPSHOT_MAGIC)
+        return fail(c, "fmi2SetFMUstate", "not an FMU state of this FMU");
+    c->s = shot->s;
+    log_text(c, FMU_LOG_EVENTS, fmi2OK, "FMU state restored");
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *state)
+{
+    instance *c = (instance *)component;
+    snapshot *shot;
+    if (!allowed(c, "fmi2FreeFMUstate", ANY_STATE_CALL)) return fmi2Error;
+    if (!state || !*state) return fmi2OK;
+    shot = (snapshot *)*state;
+    if (shot->magic != SNAPSHOT_MAGIC)
+        return fail(c, "fmi2FreeFMUstate", "not an FMU state of this FMU");
+    shot->magic = 0;
+    c->release(shot);
+    *state = NULL;
+    return fmi2OK;
+}
+
+/* The serialized form: a flat, versioned, native-endian record:
+   magic[8] | format version | GUID[64] | six sizes | STATE_DOUBLES doubles. */
+#define FORMAT_MAGIC "EOM6DOF\0"
+#define FORMAT_VERSION 1u
+#define GUID_BYTES 64
+typedef struct {
+    char magic[8];
+    unsigned int version;
+    char guid[GUID_BYTES];
+    unsigned int sizes[6];
+} blob_header;
+
+static void expected_header(blob_header *h)
+{
+    memset(h, 0, sizeof *h);
+    memcpy(h->magic, FORMAT_MAGIC, sizeof h->magic);
+    h->version = FORMAT_VERSION;
+    strncpy(h->guid, FMU_GUID, GUID_BYTES - 1);
+    h->sizes[0] = (unsigned)STATE_DOUBLES;
+    h->sizes[1] = EOM_N_PARAMETERS;
+    h->sizes[2] = EOM_N_DERIVED;
+    h->sizes[3] = EOM_N_STATES;
+    h->sizes[4] = EOM_N_INPUTS;
+    h->sizes[5] = EOM_N_OUTPUTS;
+}
+
+#define BLOB_BYTES (sizeof(blob_header) + STATE_DOUBLES * sizeof(double))
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate state, size_t *size)
+{
+    instance *c = (instance *)component;
+    const snapshot *shot = (const snapshot *)state;
+    if (!allowed(c, "fmi2SerializedFMUstateSize", ANY_STATE_CALL)) return fmi2Error;
+    if (!shot || shot->magic != SNAPSHOT_MAGIC || !size)
+        return fail(c, "fmi2SerializedFMUstateSize", "not an FMU state of this FMU");
+    *size = BLOB_BYTES;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate state, fmi2Byte bytes[],
+                                 size_t size)
+{
+    instance *c = (instance *)component;
+    const snapshot *shot = (const snapshot *)state;
+    blob_header h;
+    if (!allowed(c, "fmi2SerializeFMUstate", ANY_STATE_CALL)) return fmi2Error;
+    if (!shot || shot->magic != SNAPSHOT_MAGIC)
+        return fail(c, "fmi2SerializeFMUstate", "not an FMU state of this FMU");
+    if (!bytes || size < BLOB_BYTES)
+        return fail(c, "fmi2SerializeFMUstate", "the buffer is smaller than "
+                    "fmi2SerializedFMUstateSize");
+    expected_header(&h);
+    memcpy(bytes, &h, sizeof h);
+    memcpy(bytes + sizeof h, &shot->s, sizeof shot->s);
+    return fmi2OK;
+}
+
+static int valid_phase(double ph)
+{
+    return ph == INSTANTIATED || ph == INITIALIZATION_MODE || ph == STEP_COMPLETE
+           || ph == STEP_FAILED || ph == TERMINATED || ph == ERROR_STATE;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes[], size_t size,
+                                   fmi2FMUstate *state)
+{
+    instance *c = (instance *)component;
+    const char *f = "fmi2DeSerializeFMUstate";
+    blob_header want, got;
+    model_state s;
+    snapshot *shot;
+    if (!allowed(c, f, ANY_STATE_CALL)) return fmi2Error;
+    if (!bytes || !state) return fail(c, f, "no bytes or no place for the state (NULL)");
+    if (size < sizeof got) return fail(c, f, "refused: shorter than the state header");
+    expected_header(&want);
+    memcpy(&got, bytes, sizeof got);
+    if (memcmp(got.magic, want.magic, sizeof got.magic) != 0)
+        return fail(c, f, "refused: not a serialized state of this FMU (bad magic)");
+    if (got.version != want.version)
+        return fail(c, f, "refused: unknown serialization format version");
+    if (memcmp(got.guid, want.guid, GUID_BYTES) != 0)
+        return fail(c, f, "refused: serialized by an FMU with another interface (GUID)");
+    if (memcmp(got.sizes, want.sizes, sizeof got.sizes) != 0)
+        return fail(c, f, "refused: the state sizes do not match this FMU");
+    if (size != BLOB_BYTES) return fail(c, f, "refused: the length does not match the sizes");
+    memcpy(&s, bytes + sizeof got, sizeof s);
+    if (!valid_phase(s.phase) || !finite_all(s.p, EOM_N_PARAMETERS)
+        || !(s.holding == 0.0 || s.holding == 1.0))
+        return fail(c, f, "refused: corrupt state record");
+    shot = (snapshot *)*state;
+    if (shot && shot->magic != SNAPSHOT_MAGIC) return fail(c, f, "not an FMU state of this FMU");
+    if (!shot) shot = (snapshot *)c->allocate(1, sizeof *shot);
+    if (!shot) return fail(c, f, "out of memory");
+    shot->magic = SNAPSHOT_MAGIC;
+    shot->s = s;
+    *state = shot;
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- not provided */
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component component, const fmi2ValueReference u[],
+                                        size_t nu, const fmi2ValueReference z[], size_t nz,
+                                        const fmi2Real du[], fmi2Real dz[])
+{
+    instance *c = (instance *)component;
+    (void)u; (void)nu; (void)z; (void)nz; (void)du; (void)dz;
+    if (!allowed(c, "fmi2GetDirectionalDerivative", READABLE)) return fmi2Error;
+    return fail(c, "fmi2GetDirectionalDerivative", "not provided (providesDirectionalDerivative "
+                "is false)");
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component component, const fmi2ValueReference vr[],
+                                       size_t n, const fmi2Integer order[],
+                                       const fmi2Real value[])
+{
+    instance *c = (instance *)component;
+    (void)vr; (void)n; (void)order; (void)value;
+    if (!allowed(c, "fmi2SetRealInputDerivatives", SETTABLE)) return fmi2Error;
+    return fail(c, "fmi2SetRealInputDerivatives", "not provided (canInterpolateInputs is false)");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component component, const fmi2ValueReference vr[],
+                                        size_t n, const fmi2Integer order[], fmi2Real value[])
+{
+    instance *c = (instance *)component;
+    (void)vr; (void)n; (void)order; (void)value;
+    if (!allowed(c, "fmi2GetRealOutputDerivatives",
+                 STEP_COMPLETE | STEP_FAILED | TERMINATED | ERROR_STATE)) return fmi2Error;
+    return fail(c, "fmi2GetRealOutputDerivatives", "not provided (maxOutputDerivativeOrder is 0)");
+}
+
+fmi2Status fmi2CancelStep(fmi2Component component)
+{
+    instance *c = (instance *)component;
+    /* fmi2DoStep never returns fmi2Pending: there is no step in progress to cancel */
+    allowed(c, "fmi2CancelStep", 0);
+    return fmi2Error;
+}
+
+/* ---------------------------------------------------------------- stepping */
+/* One sample Phi(x, u, T) on s; 0 (s untouched) when the result is not finite. */
+static int sample(model_state *s, double T)
+{
+    double next[EOM_N_STATES];
+    eom_update(s->p, s->d, s->x, s->u, T, next);
+    if (!finite_all(next, EOM_N_STATES)) return 0;
+    memcpy(s->x, next, sizeof next);
+    return 1;
+}
+
+fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    instance *c = (instance *)component;
+    const char *f = "fmi2DoStep";
+    model_state s;
+    double ts, end, tolerance;
+    char why[256];
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!allowed(c, f, STEP_COMPLETE)) return fmi2Error;
+    s = c->s;
+    ts = sample_time(&s);
+    /* the caller's clock may jitter by rounding; it must not skip or repeat time */
+    tolerance = 1e-9 * fmax(fabs(h), ts > 0.0 ? ts : 0.0) + 64.0 * DBL_EPSILON
+                * fmax(1.0, fmax(fabs(tc), fabs(s.time)));
+    if (!isfinite(tc) || !isfinite(h) || h < 0.0)
+        return fail(c, f, "the communication point and step size must be finite, step >= 0");
+    if (fabs(tc - s.time) > tolerance) {
+        snprintf(why, sizeof why, "currentCommunicationPoint = %.17g is not the current time "
+                 "%.17g", tc, s.time);
+        return fail(c, f, why);
+    }
+    if (!finite_all(s.u, EOM_N_INPUTS)) {
+        c->s.phase = ERROR_STATE;
+        return fail(c, f, "an input is not finite (NaN or Inf): the step is refused, the state "
+                    "is kept");
+    }
+    end = tc + h;
+    if (ts <= 0.0) {
+        if (h > 0.0 && !sample(&s, h)) goto non_finite;
+    } else {
+        /* every hit t_start + j Ts in [tc, tc + h); one within 1e-9 Ts of tc + h is the next
+           step's; the inputs are those set at tc */
+        while (hit_time(&s, s.next_hit) < end - 1e-9 * ts) {
+            eom_outputs(s.p, s.d, s.x, s.u, s.held_outputs);
+            if (!sample(&s, ts)) goto non_finite;
+            s.next_hit += 1.0;
+            s.holding = 1.0;
+        }
+    }
+    s.time = end;
+    c->s = s;
+    return fmi2OK;
+non_finite:
+    c->s.phase = ERROR_STATE;
+    return fail(c, f, "the state after the step is not finite: the step is refused, the state "
+                "is kept");
+}
+
+fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind kind, fmi2Status *value)
+{
+    instance *c = (instance *)component;
+    (void)kind;
+    (void)value;
+    if (!allowed(c, "fmi2GetStatus", STEP_COMPLETE | STEP_FAILED | TERMINATED)) return fmi2Error;
+    return fmi2Discard; /* only fmi2DoStepStatus exists, and no step is ever pending */
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2StatusKind kind,
+                             fmi2Real *value)
+{
+    instance *c = (instance *)component;
+    if (!allowed(c, "fmi2GetRealStatus", STEP_COMPLETE | STEP_FAILED | TERMINATED))
+        return fmi2Error;
+    if (kind != fmi2LastSuccessfulTime || !value) return fmi2Discard;
+    *value = c->s.time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2StatusKind kind,
+                                fmi2Integer *value)
+{
+    instance *c = (instance *)component;
+    (void)kind;
+    (void)value;
+    if (!allowed(c, "fmi2GetIntegerStatus", STEP_COMPLETE | STEP_FAILED | TERMINATED))
+        return fmi2Error;
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind kind,
+                                fmi2Boolean *value)
+{
+    instance *c = (instance *)component;
+    if (!allowed(c, "fmi2GetBooleanStatus", STEP_COMPLETE | STEP_FAILED | TERMINATED))
+        return fmi2Error;
+    if (kind != fmi2Terminated || !value) return fmi2Discard;
+    *value = fmi2False; /* the block never asks to end the simulation */
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind kind,
+                               fmi2String *value)
+{
+    instance *c = (instance *)component;
+    (void)kind;
+    (void)value;
+    if (!allowed(c, "fmi2GetStringStatus", STEP_COMPLETE | STEP_FAILED | TERMINATED))
+        return fmi2Error;
+    return fmi2Discard;
+}

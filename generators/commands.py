@@ -1,0 +1,61 @@
+"""The command line shared by build.py and the eom6dof console script.
+
+Each command is a module with add_arguments(parser) and main(args) -> exit code. Exit codes:
+0 success, 1 a failed run, 2 bad input (one line on stderr naming what is wrong).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# command -> (module, help)
+BUILD_COMMANDS = {
+    "generate": ("generators.generate", "print the model into a language"),
+    "fmu": ("generators.fmu", "build the FMI 2.0 Co-Simulation FMU"),
+    "testbench": ("hdl_sim.testbench", "write a self-checking HDL testbench"),
+    "simulink-export": ("generators.simulink.export", "write a MATLAB script creating the block"),
+    "simulink-import": ("generators.simulink.importer", "read a Simulink model's block"),
+}
+
+
+def run(prog: str, description: str, commands: dict, argv, default=None) -> int:
+    parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    modules = {}
+    for name, (module, help_text) in commands.items():
+        try:
+            modules[name] = importlib.import_module(module)
+        except ModuleNotFoundError as e:  # a command whose module is not in this checkout
+            if not module.startswith(e.name or "\0"):
+                raise
+            continue
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.add_argument("--quiet", action="store_true", default=argparse.SUPPRESS,
+                       help="print nothing but errors")
+        modules[name].add_arguments(p)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv and default:
+        argv = [default]
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    from generators.model.config import ConfigError
+    try:
+        if args.quiet:
+            import contextlib
+            import io
+            with contextlib.redirect_stdout(io.StringIO()):
+                return modules[args.command].main(args)
+        return modules[args.command].main(args)
+    except (ConfigError, ValueError, FileNotFoundError, PermissionError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 1
+    except RuntimeError as e:  # a run that failed (a compiler, a simulator, the FMU)
+        print(f"error: {e}", file=sys.stderr)
+        return 1

@@ -1,0 +1,307 @@
+"""`build.py fmu`: the FMI 2.0 Co-Simulation FMU.
+
+The generated C core (runtime parameter record) + the hand-written glue in fmu_src/ + a header
+generated here from the variable table (value references, GUID, start values) are compiled into
+binaries/linux64/<id>.so and shipped as sources/ too; modelDescription.xml and
+documentation/index.html are rendered from the same table. Builds are cached by content hash
+under build/fmu-cache/.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import jinja2
+
+from generators import ir
+from generators.generate import BUILD, ROOT, generate
+from generators.model import config as configs
+from generators.model import variables as table
+from generators.model.kernels import build_module
+
+FMU_SRC = ROOT / "fmu_src"
+CACHE = BUILD / "fmu-cache"
+GLUE = "fmi2Functions.c"
+SOURCES = ("eom_core.c", GLUE)
+# (name, description); the glue addresses them by position (FMU_LOG_* in the header)
+LOG_CATEGORIES = [
+    ("logStatusWarning", "Accepted but worth saying: the initial-mass clamp, English units with "
+                         "a metric planet radius"),
+    ("logStatusError", "Refused calls: illegal call sequence, bad value reference, broken "
+                       "parameter rule, non-finite input or state, corrupt FMU state"),
+    ("logEvents", "Initialization, reset and FMU state restore"),
+]
+CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-Wall", "-Wextra",
+          "-Wpedantic", "-Werror"]
+
+
+def fmi_headers() -> Path:
+    """The FMI 2.0 headers the importer provides (fmpy ships them); never copied into the FMU."""
+    import fmpy
+    return Path(fmpy.__file__).parent / "c-code"
+
+
+# ---------------------------------------------------------------- the variable table, for FMI
+def _number(v) -> str:
+    return repr(float(v)) if isinstance(v, float) else str(v)
+
+
+def _description(var) -> str:
+    return f"{var.description} (Simulink: {var.simulink})" if var.simulink else var.description
+
+
+def _direct_feedthrough(module) -> dict:
+    """Output scalar index -> the input indices it reads at the same instant, from the IR of
+    the outputs kernel (a data-flow pass: locals carry the union of what they were built from;
+    loop bodies run twice so that loop-carried locals settle)."""
+    kernel = next(k for k in module.kernels if k.name == "outputs")
+    reads: dict = {}
+    result: dict = {}
+
+    def inputs_of(e):
+        out = set()
+        for n in ir.walk_expr(e):
+            if isinstance(n, ir.ArgRef) and n.array == "u":
+                out.add(n.index)
+            elif isinstance(n, ir.Var):
+                out |= reads.get(n.name, set())
+        return out
+
+    def run(body, outer):
+        for s in body:
+            if isinstance(s, ir.Loop):
+                for _ in range(2):
+                    run(s.body, outer | inputs_of(s.count))
+                continue
+            deps = inputs_of(s.expr) | outer
+            if isinstance(s.target, ir.Var):
+                reads[s.target.name] = reads.get(s.target.name, set()) | deps
+            else:
+                result[s.target.index] = result.get(s.target.index, set()) | deps
+
+    run(kernel.body, set())
+    return {j: sorted(result.get(j, ())) for j in range(len(table.OUTPUT_SCALARS))}
+
+
+def _rows(config: dict, module) -> dict:
+    """The model variables in value-reference order, as template rows."""
+    refs = table.value_references()
+    units = config["units"]
+    flat = table.flatten_config(config)
+    feedthrough = _direct_feedthrough(module)
+    rows = []
+    for name, var, k in table.scalars(table.INPUTS + table.OUTPUTS + table.NUMERIC_PARAMETERS):
+        unit = table.unit_of(var, k, units)
+        row = dict(name=name, vr=refs[name], causality=var.causality, type=var.type,
+                   description=_description(var), unit=unit, initial="", start="",
+                   display_unit="deg" if unit == "rad" and var.quantity_of(k) == "angle" else "")
+        if var.causality == "input":
+            row.update(variability="continuous", start="0.0")
+        elif var.causality == "output":
+            row.update(variability="continuous", initial="calculated")
+        else:
+            row.update(variability="fixed", initial="exact", start=_number(flat[name]))
+        rows.append(row)
+    index = {r["name"]: i + 1 for i, r in enumerate(rows)}
+    for j, name in enumerate(table.OUTPUT_SCALARS):
+        rows[index[name] - 1]["dependencies"] = [index[table.INPUT_SCALARS[i]]
+                                                 for i in feedthrough[j]]
+    unit_var = table.BY_NAME["units"]
+    rows.append(dict(name="units", vr=refs["units"], causality="local", variability="constant",
+                     initial="exact", type="Enumeration", description=_description(unit_var),
+                     start=str(table.UNIT_SYSTEMS.index(units) + 1), unit="", display_unit=""))
+    return dict(variables=rows, time_vr=len(refs), time_index=len(rows) + 1)
+
+
+# FMI unit definitions: name -> (base-unit exponents, factor to SI); display units of a unit
+_BASE_UNITS = {
+    "m": ({"m": 1}, 1.0), "ft": ({"m": 1}, 0.3048),
+    "m/s": ({"m": 1, "s": -1}, 1.0), "ft/s": ({"m": 1, "s": -1}, 0.3048),
+    "m/s2": ({"m": 1, "s": -2}, 1.0), "ft/s2": ({"m": 1, "s": -2}, 0.3048),
+    "N": ({"kg": 1, "m": 1, "s": -2}, 1.0), "lbf": ({"kg": 1, "m": 1, "s": -2}, 4.4482216152605),
+    "N.m": ({"kg": 1, "m": 2, "s": -2}, 1.0),
+    "lbf.ft": ({"kg": 1, "m": 2, "s": -2}, 4.4482216152605 * 0.3048),
+    "kg": ({"kg": 1}, 1.0), "slug": ({"kg": 1}, 14.593902937206364),
+    "kg/s": ({"kg": 1, "s": -1}, 1.0), "slug/s": ({"kg": 1, "s": -1}, 14.593902937206364),
+    "kg.m2": ({"kg": 1, "m": 2}, 1.0),
+    "slug.ft2": ({"kg": 1, "m": 2}, 14.593902937206364 * 0.3048 ** 2),
+    "rad": ({"rad": 1}, 1.0), "deg": ({"rad": 1}, math.pi / 180.0),
+    "rad/s": ({"rad": 1, "s": -1}, 1.0), "rad/s2": ({"rad": 1, "s": -2}, 1.0),
+    "s": ({"s": 1}, 1.0),
+}
+_DISPLAY_UNITS = {"rad": [("deg", 180.0 / math.pi)]}
+
+
+def _unit_definitions(variables) -> list:
+    used = sorted({v["unit"] for v in variables if v["unit"]})
+    return [dict(name=u, base=_BASE_UNITS[u][0], factor=repr(_BASE_UNITS[u][1]),
+                 display=[(n, repr(f)) for n, f in _DISPLAY_UNITS.get(u, [])]) for u in used]
+
+
+def _c_string(s: str) -> str:
+    return json.dumps(s)  # a C string literal for ASCII text
+
+
+def _config_header(config: dict) -> str:
+    """eom_fmu_config.h: what the glue knows about the interface, from the variable table."""
+    refs = table.value_references()
+    record = table.PARAMETER_SCALARS
+    first = {kind: refs[names[0]] for kind, names in
+             (("INPUT", table.INPUT_SCALARS), ("OUTPUT", table.OUTPUT_SCALARS),
+              ("PARAMETER", record))}
+    # the glue maps value references by range: make sure the table numbers them that way
+    expected = table.INPUT_SCALARS + table.OUTPUT_SCALARS + record + ["units"]
+    assert [refs[n] for n in expected] == list(range(len(expected)))
+    flat = table.flatten_config(config)
+    integer = {n for n, v, _ in table.scalars(table.NUMERIC_PARAMETERS) if v.type == "Integer"}
+    at = record.index
+    lines = [
+        "/* Generated by generators/fmu.py from the variable table; do not edit. */",
+        "#ifndef EOM_FMU_CONFIG_H", "#define EOM_FMU_CONFIG_H", "",
+        f"#define FMU_MODEL_IDENTIFIER {_c_string(table.MODEL_IDENTIFIER)}",
+        f"#define FMU_GUID {_c_string(table.interface_guid())}",
+        f"#define FMU_VR_FIRST_INPUT {first['INPUT']}",
+        f"#define FMU_VR_FIRST_OUTPUT {first['OUTPUT']}",
+        f"#define FMU_VR_FIRST_PARAMETER {first['PARAMETER']}",
+        f"#define FMU_VR_UNITS {refs['units']}",
+        f"#define FMU_VR_TIME {len(refs)}",
+        f"/* units (Enumeration, a build-time constant): {config['units']} */",
+        f"#define FMU_UNITS {table.UNIT_SYSTEMS.index(config['units']) + 1}",
+        f"#define FMU_UNITS_ENGLISH {table.UNIT_SYSTEMS.index(table.UNIT_SYSTEMS[1]) + 1}",
+        "/* record indices the glue reads: the sample, the mass clamp and the radius warning */",
+        *(f"#define FMU_P_{n.upper()} {at(n)}" for n in
+          ("substeps", "sample_time", "initial_mass", "empty_mass", "full_mass",
+           "equatorial_radius")),
+        f"#define FMU_METRIC_EQUATORIAL_RADIUS "
+        f"{_number(table.BY_NAME['equatorial_radius'].default)}",
+        "", "/* start values of the parameter record (this build's configuration) */",
+        "static const double fmu_parameter_start[EOM_N_PARAMETERS] = {",
+        *(f"    {_number(float(flat[n]))},  /* {n} */" for n in record), "};",
+        "/* 1: an Integer parameter (set and got with fmi2SetInteger/fmi2GetInteger) */",
+        "static const int fmu_parameter_is_integer[EOM_N_PARAMETERS] = {",
+        "    " + ", ".join("1" if n in integer else "0" for n in record), "};",
+        "", f"#define FMU_N_LOG_CATEGORIES {len(LOG_CATEGORIES)}",
+        *(f"#define FMU_LOG_{n[len('log'):].upper()} {i}"
+          for i, (n, _) in enumerate(LOG_CATEGORIES)),
+        "static const char *const fmu_log_categories[FMU_N_LOG_CATEGORIES] = {",
+        *(f"    {_c_string(n)}," for n, _ in LOG_CATEGORIES), "};", "", "#endif", "",
+    ]
+    return "\n".join(lines)
+
+
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(FMU_SRC)), trim_blocks=True,
+                              lstrip_blocks=True, keep_trailing_newline=True,
+                              undefined=jinja2.StrictUndefined, autoescape=True)
+
+
+def render(config: dict) -> dict:
+    """modelDescription.xml, documentation/index.html and sources/eom_fmu_config.h."""
+    module = build_module(config, folded=False)
+    ctx = _rows(config, module)
+    sample_time = float(config["sample_time"])
+    ctx.update(
+        id=table.MODEL_IDENTIFIER, block=table.BLOCK_NAME, simulink=table.SIMULINK_BLOCK,
+        guid=table.interface_guid(), units=config["units"], unit_systems=table.UNIT_SYSTEMS,
+        unit_definitions=_unit_definitions(ctx["variables"]), log_categories=LOG_CATEGORIES,
+        sources=SOURCES, step=repr(sample_time if sample_time > 0 else 0.01),
+        outputs=[v for v in ctx["variables"] if v["causality"] == "output"],
+        index={v["name"]: i + 1 for i, v in enumerate(ctx["variables"])},
+        config=config)
+    env = _environment()
+    return {
+        "modelDescription.xml": env.get_template("modelDescription.xml.jinja").render(**ctx),
+        "documentation/index.html": env.get_template("index.html.jinja").render(**ctx),
+        "sources/eom_fmu_config.h": _config_header(config),
+    }
+
+
+# ---------------------------------------------------------------- building
+def _source_hash() -> str:
+    h = hashlib.sha256()
+    for folder in (ROOT / "generators", FMU_SRC):
+        for path in sorted(folder.rglob("*")):
+            if path.is_file() and path.suffix in (".py", ".jinja", ".c", ".h"):
+                h.update(path.name.encode() + path.read_bytes())
+    return h.hexdigest()
+
+
+def compile_binary(sources: Path, library: Path, extra_flags=()) -> Path:
+    """Core + glue into a shared library exporting only the fmi2* functions."""
+    library.parent.mkdir(parents=True, exist_ok=True)
+    cmd = ["gcc", *CFLAGS, "-shared", "-fvisibility=hidden", *extra_flags,
+           f"-I{sources}", f"-I{fmi_headers()}", "-o", str(library),
+           *(str(sources / s) for s in SOURCES), "-lm"]
+    run = subprocess.run(cmd, capture_output=True, text=True)
+    if run.returncode:
+        raise RuntimeError(f"compiling the FMU failed: {run.stderr.strip()}")
+    return library
+
+
+def stage(config: dict, folder: Path) -> Path:
+    """The unzipped FMU (modelDescription, sources, documentation, binary) in folder."""
+    folder.mkdir(parents=True, exist_ok=True)
+    sources = folder / "sources"
+    generate("c", config, sources, folded=False)
+    shutil.copy(FMU_SRC / GLUE, sources / GLUE)
+    for name, text in render(config).items():
+        path = folder / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    compile_binary(sources, folder / "binaries" / "linux64" / f"{table.MODEL_IDENTIFIER}.so")
+    return folder
+
+
+def zip_folder(folder: Path, fmu: Path) -> Path:
+    tmp = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for path in sorted(folder.rglob("*")):
+            if path.is_file():
+                z.write(path, path.relative_to(folder).as_posix())
+    tmp.replace(fmu)
+    return fmu
+
+
+def cached_fmu(config: dict | None = None) -> Path:
+    """The FMU of a configuration in the build cache (built on first use, keyed by the
+    configuration and the generator and glue sources)."""
+    config, _ = configs.complete(config)
+    key = hashlib.sha256((json.dumps(config, sort_keys=True) + _source_hash()).encode())
+    cached = CACHE / key.hexdigest()[:16]
+    fmu = cached / f"{table.MODEL_IDENTIFIER}.fmu"
+    if not fmu.exists():
+        folder = cached / "unzipped"
+        if folder.exists():
+            shutil.rmtree(folder)
+        zip_folder(stage(config, folder), fmu)
+    return fmu
+
+
+def build_fmu(config: dict | None = None, out_dir: Path | str | None = None) -> Path:
+    """Build the FMU for a configuration into out_dir (default build/); returns its path."""
+    fmu = cached_fmu(config)
+    out = Path(out_dir) if out_dir else BUILD
+    out.mkdir(parents=True, exist_ok=True)
+    target = out / fmu.name
+    shutil.copyfile(fmu, target)
+    return target
+
+
+def add_arguments(parser: argparse.ArgumentParser):
+    parser.add_argument("--config", help="JSON file of parameter values by FMU name "
+                                         "(units: the unit labels written into the FMU)")
+    parser.add_argument("--out", help="output folder (default build/)")
+
+
+def main(args) -> int:
+    config, warnings = configs.load(args.config)
+    for w in warnings:
+        print(f"warning: {w}")
+    print(build_fmu(config, args.out))
+    return 0

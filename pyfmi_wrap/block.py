@@ -1,0 +1,268 @@
+"""Block: one body, through the FMU (fmpy) or in-process through the cffi C core.
+
+Both backends have one interface and give identical doubles:
+
+    with Block(initial_mass=1.5, substeps=50) as body:
+        y = body.step(F=[0, 0, 9.8], m_dot=-0.01, h=0.01)   # advance, then read
+        y.LLA, y.DCM_bi (3x3), y.V_ECEF ...
+
+Parameters go by their FMU names (``initial_location=[lat, lon, h]``) or as one config dict;
+they are checked before anything is instantiated, and a bad one raises ConfigError naming it.
+"""
+from __future__ import annotations
+
+import shutil
+import struct
+import tempfile
+
+import numpy as np
+
+from generators.model import config as configs
+from generators.model.variables import (INPUT_SCALARS, OUTPUTS, OUTPUT_SCALARS,
+                                        PARAMETER_SCALARS, flatten_config, value_references)
+
+N_INPUTS, N_OUTPUTS = len(INPUT_SCALARS), len(OUTPUT_SCALARS)
+VR = value_references()
+INPUT_VRS = [VR[n] for n in INPUT_SCALARS]
+OUTPUT_VRS = [VR[n] for n in OUTPUT_SCALARS]
+
+
+class Outputs:
+    """The 55 outputs with a named numpy view per port (matrices 3x3, row-major)."""
+
+    __slots__ = ("values",) + tuple(v.name for v in OUTPUTS)
+
+    def __init__(self, values):
+        self.values = np.asarray(values, dtype=float)
+        k = 0
+        for v in OUTPUTS:
+            view = self.values[k:k + v.size]
+            object.__setattr__(self, v.name, view.reshape(v.shape) if v.shape else view[0])
+            k += v.size
+
+    def as_dict(self) -> dict:
+        return dict(zip(OUTPUT_SCALARS, self.values.tolist()))
+
+    def __repr__(self):
+        return (f"Outputs(LLA={self.LLA.tolist()}, V_ECEF={self.V_ECEF.tolist()}, "
+                f"Fuel={self.Fuel})")
+
+
+def as_inputs(F=None, M=None, m_dot=None, u=None) -> np.ndarray:
+    """The 7 input values from F, M, m_dot (or a whole u); missing parts are zero."""
+    if u is not None:
+        u = np.asarray(u, dtype=float).ravel()
+        if u.shape != (N_INPUTS,):
+            raise ValueError(f"inputs are {N_INPUTS} values [F1 F2 F3 M1 M2 M3 m_dot], "
+                             f"got {u.size}")
+    else:
+        parts = [np.zeros(3) if F is None else np.asarray(F, dtype=float).ravel(),
+                 np.zeros(3) if M is None else np.asarray(M, dtype=float).ravel(),
+                 np.zeros(1) if m_dot is None else np.asarray(m_dot, dtype=float).ravel()]
+        for name, part, n in zip(("F", "M", "m_dot"), parts, (3, 3, 1)):
+            if part.shape != (n,):
+                raise ValueError(f"{name} must be {n} value{'s' * (n > 1)}, got {part.size}")
+        u = np.concatenate(parts)
+    if not np.all(np.isfinite(u)):
+        bad = INPUT_SCALARS[int(np.argmax(~np.isfinite(u)))]
+        raise ValueError(f"input {bad} = {u[INPUT_SCALARS.index(bad)]} must be finite")
+    return u
+
+
+class Block:
+    """One body. backend="fmu" (default) drives the FMU with fmpy; "core" the cffi C core."""
+
+    def __init__(self, config: dict | None = None, *, backend: str = "fmu", fmu=None,
+                 start_time: float = 0.0, step: float = 0.01, **parameters):
+        values = dict(config or {})
+        values.update(parameters)
+        self.config, self.warnings = configs.complete(values)
+        self.start_time = float(start_time)
+        self.default_step = float(step)
+        self.u = np.zeros(N_INPUTS)
+        if backend == "fmu":
+            self._impl = _FmuBackend(self.config, fmu, self.start_time)
+        elif backend == "core":
+            self._impl = _CoreBackend(self.config, self.start_time)
+        else:
+            raise ValueError(f"backend must be 'fmu' or 'core', not {backend!r}")
+        self.backend = backend
+
+    # -- the three operations
+    @property
+    def time(self) -> float:
+        return self._impl.time
+
+    def set_inputs(self, F=None, M=None, m_dot=None, u=None):
+        self.u = as_inputs(F, M, m_dot, u)
+        self._impl.set_inputs(self.u)
+
+    @property
+    def outputs(self) -> Outputs:
+        """The outputs now, from the state and the inputs as currently set."""
+        return Outputs(self._impl.outputs())
+
+    def update(self, u, T: float):
+        """Advance one communication step of length T with the inputs u held."""
+        self.set_inputs(u=u)
+        T = float(T)
+        if not (T > 0 and np.isfinite(T)):
+            raise ValueError(f"step size must be finite and > 0, got {T}")
+        self._impl.do_step(T)
+
+    def step(self, F=None, M=None, m_dot=None, h: float | None = None) -> Outputs:
+        """Set the inputs, advance h (default: the block's step), return the new outputs."""
+        self.update(as_inputs(F, M, m_dot), self.default_step if h is None else h)
+        return self.outputs
+
+    def reset(self):
+        self._impl.reset()
+        self.u = np.zeros(N_INPUTS)
+
+    # -- state
+    def get_state(self) -> bytes:
+        """The whole state (time included) as bytes; restorable in another process."""
+        return self._impl.get_state()
+
+    def set_state(self, blob: bytes):
+        self._impl.set_state(bytes(blob))
+
+    def close(self):
+        if self._impl is not None:
+            self._impl.close()
+            self._impl = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:
+            pass
+
+
+class _CoreBackend:
+    MAGIC = b"EOMcore1"
+
+    def __init__(self, config, start_time):
+        from pyfmi_wrap.core import Core
+        self.core = Core(config)
+        self.start_time = self.time = start_time
+        self.u = np.zeros(N_INPUTS)
+        self.sample_time = float(config["sample_time"])
+        self.hits = 0
+        self.held = np.zeros(N_OUTPUTS)  # sample_time > 0: the outputs of the last hit
+
+    def set_inputs(self, u):
+        self.u = u.copy()
+
+    def _at_hit(self):
+        t_next = self.start_time + self.hits * self.sample_time
+        return abs(self.time - t_next) <= 1e-9 * self.sample_time
+
+    def outputs(self):
+        if self.sample_time > 0 and not self._at_hit():
+            return self.held.copy()
+        return self.core.outputs(self.u)
+
+    def do_step(self, h):
+        if self.sample_time > 0:
+            # MATH.md's rule: one sample for every hit t_j = t0 + j·Ts with t <= t_j < t + h
+            # (a hit within 1e-9·Ts of t + h belongs to the next step)
+            end = self.time + h
+            while self.start_time + self.hits * self.sample_time < end - 1e-9 * self.sample_time:
+                self.held = self.core.outputs(self.u)
+                self.core.update(self.u, self.sample_time)
+                self.hits += 1
+        else:
+            self.core.update(self.u, h)
+        self.time += h
+
+    def reset(self):
+        self.core.reset()
+        self.time, self.hits, self.u = self.start_time, 0, np.zeros(N_INPUTS)
+        self.held = np.zeros(N_OUTPUTS)
+
+    def get_state(self):
+        return (self.MAGIC + struct.pack("<dq", self.time, self.hits) + self.core.state.tobytes()
+                + self.held.tobytes())
+
+    def set_state(self, blob):
+        if len(blob) != 8 + 16 + (15 + N_OUTPUTS) * 8 or not blob.startswith(self.MAGIC):
+            raise ValueError("not a state of the core backend")
+        self.time, self.hits = struct.unpack("<dq", blob[8:24])
+        self.core.state = np.frombuffer(blob[24:24 + 120], dtype=float)
+        self.held = np.frombuffer(blob[144:], dtype=float).copy()
+
+    def close(self):
+        pass
+
+
+class _FmuBackend:
+    def __init__(self, config, fmu, start_time):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+        from generators.fmu import cached_fmu
+        path = fmu or cached_fmu({"units": config["units"]})
+        self.folder = extract(str(path), unzipdir=tempfile.mkdtemp(prefix="eom6dof-"))
+        md = read_model_description(self.folder)
+        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=self.folder,
+                               modelIdentifier=md.coSimulation.modelIdentifier,
+                               instanceName="eom6dof")
+        self.flat = flatten_config(config)
+        self.start_time = start_time
+        self.slave.instantiate()
+        self._initialize()
+
+    def _initialize(self):
+        s = self.slave
+        s.setupExperiment(startTime=self.start_time)
+        s.enterInitializationMode()
+        reals = [n for n in PARAMETER_SCALARS if n != "substeps"]
+        s.setReal([VR[n] for n in reals], [float(self.flat[n]) for n in reals])
+        s.setInteger([VR["substeps"]], [int(self.flat["substeps"])])
+        s.exitInitializationMode()
+        self.time = self.start_time
+
+    def set_inputs(self, u):
+        self.slave.setReal(INPUT_VRS, u.tolist())
+
+    def outputs(self):
+        return self.slave.getReal(OUTPUT_VRS)
+
+    def do_step(self, h):
+        self.slave.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+        self.time += h
+
+    def reset(self):
+        self.slave.reset()
+        self._initialize()
+
+    def get_state(self):
+        state = self.slave.getFMUstate()
+        try:
+            blob = self.slave.serializeFMUstate(state)
+        finally:
+            self.slave.freeFMUstate(state)
+        return struct.pack("<d", self.time) + bytes(blob)
+
+    def set_state(self, blob):
+        if len(blob) < 8:
+            raise ValueError("not a state of the FMU backend")
+        state = self.slave.deserializeFMUstate(blob[8:])
+        try:
+            self.slave.setFMUstate(state)
+        finally:
+            self.slave.freeFMUstate(state)
+        self.time, = struct.unpack("<d", blob[:8])
+
+    def close(self):
+        try:
+            self.slave.terminate()
+        finally:
+            self.slave.freeInstance()
+            shutil.rmtree(self.folder, ignore_errors=True)

@@ -1,0 +1,37 @@
+"""eom6dof info: the table of variables (names, causality, units, defaults, Simulink names)."""
+from __future__ import annotations
+
+import argparse
+
+from generators.model.variables import VARIABLES, unit_of
+
+
+def add_arguments(p: argparse.ArgumentParser):
+    p.add_argument("--markdown", action="store_true", help="a Markdown table")
+
+
+def rows() -> list:
+    out = []
+    for v in VARIABLES:
+        shape = "x".join(map(str, v.shape)) or "1"
+        units = sorted({unit_of(v, k) for k in range(v.size)} - {""})
+        default = "" if v.default is None else repr(v.default)
+        out.append((v.name, v.causality, shape, ", ".join(units), default, v.simulink,
+                    v.description))
+    return out
+
+
+def table(markdown: bool = False) -> str:
+    head = ("name", "causality", "size", "unit", "default", "Simulink", "description")
+    body = rows()
+    if markdown:
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in body])
+    widths = [max(len(r[k]) for r in [head] + body) for k in range(len(head) - 1)]
+    fmt = "  ".join(f"{{:{w}}}" for w in widths) + "  {}"
+    return "\n".join(fmt.format(*r) for r in [head] + body)
+
+
+def main(args) -> int:
+    print(table(args.markdown))
+    return 0

@@ -1,0 +1,41 @@
+"""eom6dof simulate: run the block through the FMU (or the C core) and write CSV and plots."""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from generators.model import config as configs
+
+
+def add_arguments(p: argparse.ArgumentParser):
+    p.add_argument("--config", help="JSON file of parameter values by FMU name")
+    p.add_argument("--stop-time", type=float, required=True, help="end time (s)")
+    p.add_argument("--step", type=float, required=True, help="communication step (s)")
+    p.add_argument("--start-time", type=float, default=0.0)
+    p.add_argument("--input", help="CSV with a header: time,F[1],F[2],F[3],M[1],M[2],M[3],m_dot")
+    p.add_argument("--out", default="result.csv", help="result CSV (default result.csv)")
+    p.add_argument("--plot", metavar="DIR", help="write PNG plots into DIR")
+    p.add_argument("--backend", choices=("fmu", "core"), default="fmu")
+
+
+def main(args) -> int:
+    from pyfmi_wrap.simulate import read_csv, simulate, to_csv
+    config, warnings = configs.load(args.config)
+    for w in warnings:
+        print(f"warning: {w}")
+    inputs = None
+    if args.input:
+        if not Path(args.input).is_file():
+            raise FileNotFoundError(f"input file {args.input} does not exist")
+        inputs = read_csv(args.input)
+    quiet = getattr(args, "quiet", False)
+    result = simulate(config, args.stop_time, args.step, inputs, backend=args.backend,
+                      start_time=args.start_time, progress=False if quiet else None)
+    to_csv(result, args.out)
+    print(f"{len(result)} rows -> {args.out}")
+    if args.plot:
+        from pyfmi_wrap.plots import save_plots
+        for path in save_plots(result, args.plot):
+            print(f"plot -> {path}")
+    return 0

@@ -1,0 +1,130 @@
+"""simulate(): run one body over a time grid and return every output as a structured array.
+
+Inputs are constants, a callable ``f(t, outputs) -> u`` (closed loops: gravity, a controller),
+or a table (an (n, 8) array of ``time, F1..m_dot`` rows, or a structured array with a ``time``
+field and input names), linearly interpolated at the communication points and held outside it.
+"""
+from __future__ import annotations
+
+import time as clock
+
+import numpy as np
+
+from generators.model.variables import INPUT_SCALARS, OUTPUT_SCALARS
+from pyfmi_wrap.block import Block, Outputs, as_inputs
+
+RESULT_DTYPE = np.dtype([("time", float)] + [(n, float) for n in OUTPUT_SCALARS])
+
+
+def _input_function(inputs):
+    if inputs is None:
+        u = np.zeros(len(INPUT_SCALARS))
+        return lambda t, y: u
+    if callable(inputs):
+        def closed_loop(t, y):
+            u = inputs(t, y)
+            return as_inputs(**u) if isinstance(u, dict) else as_inputs(u=u)
+        return closed_loop
+    if isinstance(inputs, dict):
+        u = as_inputs(**inputs)
+        return lambda t, y: u
+    table = np.asarray(inputs)
+    if table.dtype.names:
+        missing = [n for n in ("time", *INPUT_SCALARS) if n not in table.dtype.names]
+        if missing:
+            raise ValueError(f"input table lacks the columns {', '.join(missing)}")
+        table = np.column_stack([table[n] for n in ("time", *INPUT_SCALARS)])
+    table = np.asarray(table, dtype=float)
+    if table.ndim == 1:
+        u = as_inputs(u=table)
+        return lambda t, y: u
+    if table.ndim != 2 or table.shape[1] != 1 + len(INPUT_SCALARS) or len(table) == 0:
+        raise ValueError("an input table has rows of time, F1, F2, F3, M1, M2, M3, m_dot")
+    if np.any(np.diff(table[:, 0]) < 0) or not np.all(np.isfinite(table)):
+        raise ValueError("input table times must increase and every value must be finite")
+    return lambda t, y: np.array([np.interp(t, table[:, 0], table[:, k])
+                                  for k in range(1, table.shape[1])])
+
+
+def time_grid(start_time: float, stop_time: float, step: float) -> np.ndarray:
+    """start, start + h, ... up to stop (never accumulated: t_k = start + k·h)."""
+    if not (step > 0 and np.isfinite(step)):
+        raise ValueError(f"step must be finite and > 0, got {step}")
+    if not stop_time > start_time:
+        raise ValueError(f"stop_time ({stop_time}) must be after the start time ({start_time})")
+    n = int(np.floor((stop_time - start_time) / step + 1e-9))
+    return start_time + step * np.arange(n + 1)
+
+
+def simulate(config: dict | None = None, stop_time: float = 1.0, step: float = 0.01,
+             inputs=None, *, backend: str = "fmu", start_time: float = 0.0, progress=None,
+             block: Block | None = None) -> np.ndarray:
+    """Outputs at every communication point start_time, +step, ..., stop_time.
+
+    The row at t holds the outputs with the inputs chosen for t (a callable sees the outputs
+    computed with the previous inputs: the block has direct feedthrough, so a loop closed around
+    it is algebraic and is broken by one step's delay in the inputs' argument).
+    progress: None shows a bar when the run lasts longer than a second, True always, False never.
+    """
+    grid = time_grid(start_time, stop_time, step)
+    get_u = _input_function(inputs)
+    own = block is None
+    body = Block(config, backend=backend, start_time=start_time, step=step) if own else block
+    result = np.zeros(len(grid), dtype=RESULT_DTYPE)
+    flat = result.view(float).reshape(len(grid), -1)
+    bar, started = None, clock.monotonic()
+    try:
+        y = body.outputs
+        for k, t in enumerate(grid):
+            body.set_inputs(u=get_u(t, y))
+            y = body.outputs
+            flat[k, 0], flat[k, 1:] = t, y.values
+            if k + 1 < len(grid):
+                body._impl.do_step(grid[k + 1] - t)
+            bar = _progress(bar, progress, started, k + 1, len(grid))
+    finally:
+        if bar is not None:
+            bar.close()
+        if own:
+            body.close()
+    return result
+
+
+def _progress(bar, wanted, started, done, total):
+    if wanted is False:
+        return None
+    if bar is None and (wanted or clock.monotonic() - started > 1.0):
+        from tqdm import tqdm
+        bar = tqdm(total=total, unit="step", desc="simulate", leave=False)
+        bar.update(done)
+        return bar
+    if bar is not None:
+        bar.update(1)
+    return bar
+
+
+def outputs_at(result: np.ndarray, k: int) -> Outputs:
+    """Row k of a result as named outputs."""
+    return Outputs([result[k][n] for n in OUTPUT_SCALARS])
+
+
+def to_csv(result: np.ndarray, path) -> None:
+    names = result.dtype.names
+    with open(path, "w") as f:
+        f.write(",".join(names) + "\n")
+        for row in result:
+            f.write(",".join(repr(float(v)) for v in row) + "\n")
+
+
+def read_csv(path) -> np.ndarray:
+    """An input or result table written as CSV with a header line."""
+    data = np.genfromtxt(path, delimiter=",", names=True, deletechars="", dtype=float)
+    return np.atleast_1d(data)
+
+
+def to_dataframe(result: np.ndarray):
+    try:
+        import pandas
+    except ImportError:
+        raise ImportError("to_dataframe needs pandas (pip install pandas)") from None
+    return pandas.DataFrame.from_records(result).set_index("time")
