@@ -105,10 +105,15 @@ class Block:
     def update(self, u, T: float):
         """Advance one communication step of length T with the inputs u held."""
         self.set_inputs(u=u)
-        T = float(T)
-        if not (T > 0 and np.isfinite(T)):
-            raise ValueError(f"step size must be finite and > 0, got {T}")
-        self._impl.do_step(T)
+        self.advance(T)
+
+    def advance(self, h: float, t: float | None = None):
+        """Advance h from the communication point t (default: the block's time) with the
+        inputs as set; a grid's t_k = t0 + k·h keeps long runs from accumulating time."""
+        h = float(h)
+        if not (h > 0 and np.isfinite(h)):
+            raise ValueError(f"step size must be finite and > 0, got {h}")
+        self._impl.do_step(h, self._impl.time if t is None else float(t))
 
     def step(self, F=None, M=None, m_dot=None, h: float | None = None) -> Outputs:
         """Set the inputs, advance h (default: the block's step), return the new outputs."""
@@ -169,7 +174,8 @@ class _CoreBackend:
             return self.held.copy()
         return self.core.outputs(self.u)
 
-    def do_step(self, h):
+    def do_step(self, h, t):
+        self.time = t
         if self.sample_time > 0:
             # MATH.md's rule: one sample for every hit t_j = t0 + j·Ts with t <= t_j < t + h
             # (a hit within 1e-9·Ts of t + h belongs to the next step)
@@ -234,9 +240,9 @@ class _FmuBackend:
     def outputs(self):
         return self.slave.getReal(OUTPUT_VRS)
 
-    def do_step(self, h):
-        self.slave.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
-        self.time += h
+    def do_step(self, h, t):
+        self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        self.time = t + h
 
     def reset(self):
         self.slave.reset()
@@ -253,7 +259,7 @@ class _FmuBackend:
     def set_state(self, blob):
         if len(blob) < 8:
             raise ValueError("not a state of the FMU backend")
-        state = self.slave.deserializeFMUstate(blob[8:])
+        state = self.slave.deSerializeFMUstate(blob[8:])
         try:
             self.slave.setFMUstate(state)
         finally:

@@ -80,7 +80,7 @@ def simulate(config: dict | None = None, stop_time: float = 1.0, step: float = 0
             y = body.outputs
             flat[k, 0], flat[k, 1:] = t, y.values
             if k + 1 < len(grid):
-                body._impl.do_step(grid[k + 1] - t)
+                body.advance(step, t)
             bar = _progress(bar, progress, started, k + 1, len(grid))
     finally:
         if bar is not None:
@@ -109,17 +109,32 @@ def outputs_at(result: np.ndarray, k: int) -> Outputs:
 
 
 def to_csv(result: np.ndarray, path) -> None:
-    names = result.dtype.names
-    with open(path, "w") as f:
-        f.write(",".join(names) + "\n")
-        for row in result:
-            f.write(",".join(repr(float(v)) for v in row) + "\n")
+    """A header of names (quoted: matrix names hold commas), then one row per time."""
+    import csv
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(result.dtype.names)
+        w.writerows([repr(float(v)) for v in row] for row in result)
 
 
 def read_csv(path) -> np.ndarray:
-    """An input or result table written as CSV with a header line."""
-    data = np.genfromtxt(path, delimiter=",", names=True, deletechars="", dtype=float)
-    return np.atleast_1d(data)
+    """A table written as CSV with a header of names, as a structured array."""
+    import csv
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        raise ValueError(f"{path} is empty")
+    names, body = rows[0], [r for r in rows[1:] if r]
+    try:
+        data = np.array([[float(v) for v in r] for r in body], dtype=float)
+    except ValueError as e:
+        raise ValueError(f"{path}: not a table of numbers ({e})") from None
+    if data.ndim != 2 or data.shape[1] != len(names):
+        raise ValueError(f"{path}: every row needs {len(names)} values, one per header name")
+    out = np.zeros(len(data), dtype=[(n, float) for n in names])
+    for k, n in enumerate(names):
+        out[n] = data[:, k]
+    return out
 
 
 def to_dataframe(result: np.ndarray):

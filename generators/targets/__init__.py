@@ -1,8 +1,9 @@
 """One package per language: a printer, its templates and how to build and run its harness.
 
-Every target module defines ``render(module) -> {file name: text}`` and
+Every target module defines ``render(module) -> {file name: text}``. Software targets also define
 ``harness(folder) -> argv`` (compiling when the language needs it); the harness reads a stimulus
-file and writes an outputs file in the shared format (docs/harness-format.md).
+file and writes an outputs file in the shared format (docs/harness-format.md). The HDL targets
+are driven by the testbenches and runners of hdl_sim/; hdl_ports.py is their shared port table.
 """
 from __future__ import annotations
 

@@ -1,0 +1,81 @@
+"""What the three HDL targets share: the Q16.16 port table, the sample period and the header.
+
+The cores compute in ``real`` (simulation only) and meet the outside world at signed 32-bit
+Q16.16 ports (value = integer / 2**16). The VHDL and SystemVerilog targets import this module.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from generators.model.variables import INPUTS, OUTPUTS
+from generators.targets.printer import header_lines, wrap_comment
+
+WIDTH = 32           # bits of every port element
+FRACTION_BITS = 16   # Q16.16: value = code / 2**FRACTION_BITS
+SCALE = float(1 << FRACTION_BITS)
+CODE_MAX = (1 << (WIDTH - 1)) - 1
+CODE_MIN = -(1 << (WIDTH - 1))
+DEFAULT_PERIOD = 0.01  # T_SAMPLE when the configuration inherits its step (sample_time <= 0)
+
+
+@dataclass(frozen=True)
+class Port:
+    name: str
+    size: int      # elements (a 3x3 matrix is 9, row-major)
+    offset: int    # index of element 0 in the kernel's u or y array
+    description: str
+    elements: tuple  # scalar names, e.g. ("DCM_bi[1,1]", ...)
+
+
+def _ports(variables) -> list:
+    out, offset = [], 0
+    for v in variables:
+        out.append(Port(v.name, v.size, offset, v.description, tuple(v.scalar_names())))
+        offset += v.size
+    return out
+
+
+INPUT_PORTS = _ports(INPUTS)
+OUTPUT_PORTS = _ports(OUTPUTS)
+
+
+def sample_period(module) -> float:
+    """T_SAMPLE's default: the configured sample_time when > 0, else DEFAULT_PERIOD."""
+    ts = float(module.config.get("sample_time", 0.0))
+    return ts if ts > 0 else DEFAULT_PERIOD
+
+
+def header(module, target: str, prefix: str, layout: str) -> list:
+    """The generated file's comment: provenance plus the port contract."""
+    lines = header_lines(module, target) + [
+        "Simulation model: the core computes in real (IEEE doubles) and is not synthesisable.",
+        "Ports: clk; rst (synchronous, active high: loads the initial state, clears the outputs "
+        "and done); start (sampled at a rising clk edge: one pulse = one sample: the outputs "
+        "are published from the state and the inputs sampled at that edge, then the state is "
+        "integrated over T_SAMPLE with the configured RK4 substeps; start held high for "
+        "n edges = n samples); done (high for the clock cycle after each sample's edge).",
+        "Every input and output element is a signed 32-bit Q16.16 code (value = code / 65536). "
+        "Outputs are rounded to nearest (ties toward +infinity: floor(value * 65536 + 0.5)) and "
+        "saturate at -32768 and 32767.99998 (codes -2^31 and 2^31 - 1); they never wrap.",
+        layout,
+        "T_SAMPLE (a real generic/parameter, seconds) is the fixed sample length T; its "
+        "default is the configuration's sample_time when that is > 0 (then it is also the value "
+        "used), else " + repr(DEFAULT_PERIOD) + " s.",
+        "Q16.16 holds |value| < 32768: ECEF positions on an Earth-sized planet overflow it, so "
+        "the HDL targets are meant for small planets (tests use a 2 km one); the full-size "
+        "planet is the software targets' job.",
+        "Inputs, in order: " + "; ".join(f"{p.name}[{p.size}] {p.description}"
+                                         for p in INPUT_PORTS) + ".",
+        "Outputs, in order: " + "; ".join(f"{p.name}[{p.size}] {p.description}"
+                                          for p in OUTPUT_PORTS) + ".",
+    ]
+    return wrap_comment(lines, prefix)
+
+
+def check_unique(names) -> None:
+    """VHDL ignores case: every generated identifier of one scope must differ case-blind."""
+    seen = set()
+    for n in names:
+        if n.lower() in seen:
+            raise ValueError(f"generated HDL name {n!r} is used twice (case-insensitively)")
+        seen.add(n.lower())

@@ -1,0 +1,110 @@
+"""The HDL cores under Icarus Verilog, Verilator and GHDL against the C target's quantised outputs.
+
+One build per (simulator, scenario configuration): the samples files (scenario, saturation,
+reset) are run-time arguments of the testbench. Every run also drives samples back to back
+(samples 3j and 3j+1 have no idle cycle between their starts) and checks `done`.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from generators.model import config as configs
+from generators.targets.hdl_ports import CODE_MAX, CODE_MIN, OUTPUT_PORTS
+from generators.generate import BUILD, generate
+from hdl_sim import runners
+from hdl_sim.quantise import to_codes
+from hdl_sim.testbench import sample_period, write_bench, write_samples
+from tests.scenarios import HDL_SCENARIOS, SMALL_TUMBLING
+
+RUNS = [(t, s) for t, sims in runners.SIMULATORS.items() for s in sims]
+WORK = BUILD / "test-hdl"
+TOLERANCE = 1  # LSB
+
+
+def _bench(target, simulator, scenario):
+    config, _ = configs.complete(scenario.config)
+    rows = scenario.rows()
+    folder = WORK / target / scenario.name
+    bench = write_bench(target, config, sample_period(config, rows), folder, TOLERANCE)
+    return config, runners.build(bench, simulator), folder
+
+
+@pytest.fixture(scope="module")
+def builds():
+    cache = {}
+
+    def get(target, simulator, scenario):
+        key = (target, simulator, scenario.name)
+        if key not in cache:
+            cache[key] = _bench(target, simulator, scenario)
+        return cache[key]
+    return get
+
+
+def _port_columns(name):
+    port = next(p for p in OUTPUT_PORTS if p.name == name)
+    return slice(port.offset, port.offset + port.size)
+
+
+@pytest.mark.parametrize("scenario", HDL_SCENARIOS, ids=lambda s: s.name)
+@pytest.mark.parametrize("target,simulator", RUNS)
+def test_matches_c(target, simulator, scenario, builds):
+    config, build, folder = builds(target, simulator, scenario)
+    samples = folder / "scenario.txt"
+    expected = write_samples(samples, config, scenario.rows())
+    result = runners.run(build, samples)
+    assert result.passed, result.summary()
+    assert result.samples == scenario.samples >= 200
+    assert np.abs(result.observed - expected).max() <= TOLERANCE
+    assert max(result.worst.values()) <= TOLERANCE
+
+
+@pytest.mark.parametrize("target,simulator", RUNS)
+def test_saturation(target, simulator, builds):
+    """|Ab| = |F|/m runs to about 60000 once the tank is drained: the HDL gives exactly the
+    saturated codes, never wrapped ones (8 samples: the state stays finite)."""
+    config, build, folder = builds(target, simulator, SMALL_TUMBLING)
+    rows = [[SMALL_TUMBLING.T, 30000.0, -30000.0, 0.0, 0.0, 0.0, 0.0, -100.0]] * 8
+    samples = folder / "saturation.txt"
+    expected = write_samples(samples, config, rows)
+    assert expected[1, _port_columns("Ab")][0] == CODE_MAX
+    assert (expected == CODE_MAX).any() and (expected == CODE_MIN).any()
+    result = runners.run(build, samples)
+    assert result.passed, result.summary()
+    saturated = (expected == CODE_MAX) | (expected == CODE_MIN)
+    assert np.array_equal(result.observed[saturated], expected[saturated])
+
+
+@pytest.mark.parametrize("target,simulator", RUNS)
+def test_reset_mid_run(target, simulator, builds):
+    """A reset before sample 17 zeroes the outputs and restarts from the initial state."""
+    config, build, folder = builds(target, simulator, SMALL_TUMBLING)
+    samples = folder / "reset.txt"
+    write_samples(samples, config, SMALL_TUMBLING.rows(30), reset_at=[17])
+    result = runners.run(build, samples)
+    assert result.passed, result.summary()
+    # the state-only outputs (not Ab, dwb: they follow the inputs) repeat sample 0's
+    state_only = [c for p in OUTPUT_PORTS if p.name not in ("Ab", "dwb")
+                  for c in range(p.offset, p.offset + p.size)]
+    assert np.array_equal(result.observed[17, state_only], result.observed[0, state_only])
+    assert not np.array_equal(result.observed[16, state_only], result.observed[0, state_only])
+
+
+@pytest.mark.parametrize("target,suffix", [("verilog", "v"), ("systemverilog", "sv")])
+def test_verilator_lint_clean(target, suffix):
+    config, _ = configs.complete(SMALL_TUMBLING.config)
+    folder = generate(target, config, WORK / "lint" / target)
+    done = runners._run(["verilator", "--lint-only", "-Wall", f"eom_core.{suffix}"], folder)
+    assert done.returncode == 0 and not done.stderr.strip(), done.stderr
+
+
+def test_quantiser():
+    lsb = 1 / 65536
+    values = [0.0, lsb / 2, -lsb / 2, 1.5 * lsb, -1.5 * lsb, 0.49 * lsb, 32767.99, 32768.0,
+              1e9, -32768.0, -32768.1, -1e9, math.nan, math.inf, -math.inf]
+    want = [0, 1, 0, 2, -1, 0, round(32767.99 * 65536), CODE_MAX, CODE_MAX, CODE_MIN, CODE_MIN,
+            CODE_MIN, 0, CODE_MAX, CODE_MIN]
+    assert to_codes(values).tolist() == want
