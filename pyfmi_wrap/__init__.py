@@ -1,1 +1,9 @@
-"""Python user API of the EOM 6DOF Simple Variable Mass ECEF Quaternion block."""
+"""Python user API of the EOM 6DOF Simple Variable Mass ECEF Quaternion block.
+
+Block (one body over the FMU or the in-process C core), simulate (a run as a structured
+array), plot (an overview figure)."""
+from pyfmi_wrap.block import Block, Outputs
+from pyfmi_wrap.plots import plot
+from pyfmi_wrap.simulate import simulate, to_csv, to_dataframe
+
+__all__ = ["Block", "Outputs", "plot", "simulate", "to_csv", "to_dataframe"]

@@ -166,3 +166,10 @@ def test_demo_is_physically_sane():
         core.update(np.concatenate([u["F"], u["M"], [u["m_dot"]]]), demo.STEP)
         q = core.state[6:10]
         assert abs(np.linalg.norm(q) - 1.0) < 1e-12
+
+
+def test_readme_variable_table_is_the_generated_one():
+    from pathlib import Path
+    from pyfmi_wrap.cli_info import table
+    readme = (Path(__file__).parent.parent / "README.md").read_text()
+    assert table(markdown=True) in readme
