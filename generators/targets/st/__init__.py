@@ -1,0 +1,313 @@
+"""IEC 61131-3 Structured Text target: one FUNCTION_BLOCK per block plus the helper FUNCTIONs,
+as a .st file and the same POUs as PLCopen XML (TC6 0201) for CODESYS, TwinCAT and Beremiz.
+
+Only standard ST is printed (no vendor extensions): LREAL everywhere, DINT loop counters,
+SQRT and ABS from the standard function set, our own sin/cos/atan2/asin/min/max as FUNCTIONs.
+ST has no conditional expression, so every Select becomes an IF statement (only the chosen
+branch is evaluated, as in C); a loop becomes FOR over a DINT counter.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from generators import ir
+from generators.ir import ArgRef, Assign, Const, Neg, Select, Var
+from generators.model.variables import INPUTS, MODEL_IDENTIFIER, OUTPUTS, STATE_SCALARS
+from generators.targets.printer import RESERVED, Printer, environment, header_lines
+
+TEMPLATES = Path(__file__).parent / "templates"
+BLOCK = MODEL_IDENTIFIER
+SAMPLE_LENGTH = "T_sample"  # the kernels' T; a bare T is the TIME literal prefix in some lexers
+
+# Keywords and standard function/type names of IEC 61131-3 that a local must not take.
+ST_RESERVED = RESERVED | frozenset("""
+abs acos action add and array asin at atan bool by byte case concat constant cos dint div do
+dword else elsif en eno end_action end_case end_for end_function end_function_block end_if
+end_program end_repeat end_step end_struct end_transition end_type end_var end_while exit exp
+expt false find for from function function_block if initial_step insert int left len limit ln
+log lreal lword max mid min mod move mul mux not of or program real ref repeat replace return
+right rol ror sel shl shr sin sint sqrt step string struct sub tan then time to transition true
+trunc type udint uint ulint until usint var var_access var_config var_external var_global
+var_in_out var_input var_output var_temp while word xor lint ltime date tod dt wstring char
+method interface property this super null
+""".split())
+
+
+@dataclass
+class Declaration:
+    """One variable of a POU: name, elementary type, array dimensions, initial value, comment."""
+    name: str
+    type: str
+    dims: tuple = ()          # ((lower, upper), ...)
+    init: str = ""
+    doc: str = ""
+
+    @property
+    def type_text(self) -> str:
+        if not self.dims:
+            return self.type
+        ranges = ", ".join(f"{lo}..{hi}" for lo, hi in self.dims)
+        return f"ARRAY[{ranges}] OF {self.type}"
+
+
+@dataclass
+class Pou:
+    """A FUNCTION or FUNCTION_BLOCK: its interface by section and its body lines."""
+    name: str
+    kind: str                 # FUNCTION or FUNCTION_BLOCK
+    doc: str
+    sections: list            # [(VAR_INPUT | VAR_OUTPUT | VAR | VAR_TEMP, [Declaration])]
+    body: list = field(default_factory=list)
+    return_type: str = ""
+
+    @property
+    def body_text(self) -> str:
+        return "\n".join(self.body)
+
+
+def identifier(name: str) -> str:
+    """An IEC 61131-3 identifier: no leading, trailing or doubled underscore."""
+    while "__" in name:
+        name = name.replace("__", "_")
+    name = name.strip("_")
+    return name or "v"
+
+
+class Scope:
+    """Printed names of one POU, unique case-insensitively and clear of reserved words."""
+
+    def __init__(self, taken):
+        self.taken = {t.lower() for t in taken}
+        self.names: dict = {}
+
+    def name(self, original: str) -> str:
+        if original not in self.names:
+            self.names[original] = self.fresh(original)
+        return self.names[original]
+
+    def fresh(self, stem: str) -> str:
+        base = identifier(stem)
+        base = base + "_v" if base.lower() in ST_RESERVED else base
+        name, k = base, 1
+        while name.lower() in self.taken:
+            k += 1
+            name = f"{base}_{k}"
+        self.taken.add(name.lower())
+        return name
+
+
+def _port_elements(ports) -> list:
+    """Flat index -> printed element (``F[2]``, ``DCM_bi[1, 3]``, ``m_dot``), port order."""
+    out = []
+    for v in ports:
+        if not v.shape:
+            out.append(v.name)
+        elif len(v.shape) == 1:
+            out += [f"{v.name}[{i + 1}]" for i in range(v.shape[0])]
+        else:
+            out += [f"{v.name}[{i + 1}, {j + 1}]" for i in range(v.shape[0])
+                    for j in range(v.shape[1])]
+    return out
+
+
+def _port_declarations(ports) -> list:
+    return [Declaration(v.name, "LREAL", tuple((1, n) for n in v.shape), doc=v.description)
+            for v in ports]
+
+
+class STPrinter(Printer):
+    indent = "    "
+    comparison = {"<": "<", "<=": "<=", ">": ">", ">=": ">=", "==": "=", "!=": "<>"}
+    logic_ops = {"and": "AND", "or": "OR", "not": "NOT"}
+    natives = {"sqrt": "SQRT", "abs": "ABS", "min": "EOM_MIN", "max": "EOM_MAX"}
+    statement_end = ";"
+    elements = {"u": _port_elements(INPUTS), "y": _port_elements(OUTPUTS)}
+
+    def __init__(self, module):
+        super().__init__(module)
+        self.scope = Scope(())
+        self.temporaries: list = []
+        self.counters: list = []
+
+    # ------------------------------------------------------------ names
+    def function_name(self, name: str) -> str:
+        return f"EOM_{name.upper()}"
+
+    def var(self, name: str) -> str:
+        return self.scope.name(name)
+
+    def arg(self, array, ref: ArgRef) -> str:
+        if array is not None and array.scalar:
+            return SAMPLE_LENGTH
+        if ref.array in self.elements:
+            return self.elements[ref.array][ref.index]
+        return f"{ref.array}[{ref.index}]"
+
+    # ------------------------------------------------------------ expressions
+    def literal(self, v: float) -> str:
+        """IEC real_literal: digits on both sides of the point, exponent after it."""
+        mantissa, _, exponent = ir.literal(v).partition("e")
+        if "." not in mantissa:
+            mantissa += ".0"
+        return mantissa + (f"E{exponent}" if exponent else "")
+
+    def logic(self, op: str, args: list) -> str:
+        if op == "not":  # NOT binds tighter than a comparison in ST
+            return f"NOT ({args[0]})"
+        return super().logic(op, args)
+
+    def _expr(self, e) -> tuple:
+        if isinstance(e, Select):
+            raise TypeError("Select must be lowered to IF before printing Structured Text")
+        text, prec = super()._expr(e)
+        if isinstance(e, Neg) or (isinstance(e, Const) and text.startswith("-")):
+            return text, 0  # a negation is parenthesised wherever it is an operand
+        return text, prec
+
+    # ------------------------------------------------------------ selects -> IF
+    def hoist(self, e: ir.Expr, lines: list, level: int) -> ir.Expr:
+        """e with every Select replaced by a temporary that IF statements (appended to lines)
+        compute, each branch evaluated only when chosen."""
+        if isinstance(e, Select):
+            t = Var(self.scope.fresh("choice"))
+            self.temporaries.append(t.name)
+            self.choose(t, e, lines, level)
+            return t
+        kids = ir.children(e)
+        new = [self.hoist(k, lines, level) for k in kids]
+        return e if all(a is b for a, b in zip(kids, new)) else ir.rebuild(e, new)
+
+    def choose(self, target, e: ir.Expr, lines: list, level: int):
+        """target := e, where a Select in e becomes IF ... ELSE ... END_IF."""
+        pad = self.indent * level
+        if not isinstance(e, Select):
+            value = self.expr(self.hoist(e, lines, level), self._arrays)
+            lines.append(pad + self.assign(self.target(target), value))
+            return
+        cond = self.expr(self.hoist(e.cond, lines, level), self._arrays)
+        lines.append(f"{pad}IF {cond} THEN")
+        self.choose(target, e.if_true, lines, level + 1)
+        lines.append(f"{pad}ELSE")
+        self.choose(target, e.if_false, lines, level + 1)
+        lines.append(f"{pad}END_IF;")
+
+    def target(self, t) -> str:
+        if isinstance(t, str):
+            return t
+        return self.var(t.name) if isinstance(t, Var) else self.arg(self._arrays.get(t.array), t)
+
+    # ------------------------------------------------------------ statements
+    def assign(self, target: str, value: str) -> str:
+        return f"{target} := {value};"
+
+    def statements(self, body: list, arrays: dict, level: int = 1, depth: int = 0) -> list:
+        self._arrays = arrays
+        lines = []
+        pad = self.indent * level
+        for s in body:
+            if isinstance(s, Assign):
+                self.choose(s.target, s.expr, lines, level)
+                continue
+            count = self.expr(self.hoist(s.count, lines, level), arrays)
+            while len(self.counters) <= depth:
+                self.counters.append(self.scope.fresh(f"pass{len(self.counters) + 1}"))
+            lines.append(f"{pad}FOR {self.counters[depth]} := 1 TO LREAL_TO_DINT({count}) DO")
+            lines += self.statements(s.body, arrays, level + 1, depth + 1)
+            self._arrays = arrays
+            lines.append(f"{pad}END_FOR;")
+        return lines
+
+    def start_pou(self, taken):
+        self.scope = Scope(taken)
+        self.temporaries, self.counters = [], []
+
+    def locals(self, names: list) -> list:
+        """Declarations of a POU's locals, the select temporaries and the loop counters (call
+        after its body is printed)."""
+        out = [Declaration(self.var(n), "LREAL") for n in names]
+        out += [Declaration(self.var(n), "LREAL") for n in self.temporaries]
+        return out + [Declaration(c, "DINT") for c in self.counters]
+
+    # ------------------------------------------------------------ POUs
+    def helpers(self) -> list:
+        """EOM_MIN/EOM_MAX with exactly ``a < b ? a : b`` semantics (signed zeros, NaN)."""
+        out = []
+        for name, op in (("min", "<"), ("max", ">")):
+            if name not in self.natives_used():
+                continue
+            fn = self.natives[name]
+            out.append(Pou(fn, "FUNCTION", f"{name} as a {op} b ? a : b (IEEE order kept)",
+                           [("VAR_INPUT", [Declaration("a", "LREAL"), Declaration("b", "LREAL")])],
+                           [f"IF a {op} b THEN", f"    {fn} := a;", "ELSE", f"    {fn} := b;",
+                            "END_IF;"], "LREAL"))
+        return out
+
+    def pou_names(self) -> list:
+        return ([self.natives["min"], self.natives["max"], BLOCK]
+                + [self.function_name(f.name) for f in self.module.functions])
+
+    def function(self, f: ir.Function) -> Pou:
+        name = self.function_name(f.name)
+        self.start_pou(self.pou_names())
+        params = [Declaration(self.var(a), "LREAL") for a in f.params]
+        lines = self.statements(f.body, {}, 0)
+        self.choose(name, f.result, lines, 0)
+        return Pou(name, "FUNCTION", f.doc, [("VAR_INPUT", params), ("VAR", self.locals(f.locals))],
+                   lines, "LREAL")
+
+    def block(self) -> Pou:
+        kernels = {k.name: k for k in self.module.kernels}
+        init, outputs, update = kernels["initialize"], kernels["outputs"], kernels["update"]
+        inputs = [Declaration("RESET", "BOOL", doc="TRUE: restart at the initial state first"),
+                  *_port_declarations(INPUTS),
+                  Declaration(SAMPLE_LENGTH, "LREAL",
+                              doc="Sample length in s (the configured sample_time when > 0)")]
+        state = [Declaration("x", "LREAL", ((0, len(STATE_SCALARS) - 1),),
+                             doc="State: " + " ".join(STATE_SCALARS)),
+                 Declaration("initialized", "BOOL", init="FALSE")]
+        interface = inputs + _port_declarations(OUTPUTS) + state
+        self.start_pou(self.pou_names() + [d.name for d in interface] + ["x_next"])
+        lines = ["IF RESET OR NOT initialized THEN"]
+        lines += self.statements(init.body, {a.name: a for a in init.arrays}, 1)
+        lines += ["    initialized := TRUE;", "END_IF;"]
+        lines += self.statements(outputs.body, {a.name: a for a in outputs.arrays}, 0)
+        lines += self.statements(update.body, {a.name: a for a in update.arrays}, 0)
+        lines += [f"x[{i}] := x_next[{i}];" for i in range(len(STATE_SCALARS))]
+        names = list(dict.fromkeys(outputs.locals + update.locals))
+        temps = [Declaration("x_next", "LREAL", ((0, len(STATE_SCALARS) - 1),),
+                             doc="The state after this sample")] + self.locals(names)
+        doc = ("EOM 6DOF Simple Variable Mass ECEF Quaternion. Call once per sample: the outputs "
+               "are those at the start of the sample (from the state and these inputs), then the "
+               "state advances by one sample of length T with the inputs held.")
+        return Pou(BLOCK, "FUNCTION_BLOCK", doc,
+                   [("VAR_INPUT", inputs), ("VAR_OUTPUT", _port_declarations(OUTPUTS)),
+                    ("VAR", state), ("VAR_TEMP", temps)], lines)
+
+    def pous(self) -> list:
+        return self.helpers() + [self.function(f) for f in self.module.functions] + [self.block()]
+
+
+def comment(text: str) -> str:
+    if "*)" in text or "(*" in text:
+        raise ValueError(f"text cannot go into an ST comment: {text!r}")
+    return f"(* {text} *)"
+
+
+def render(module) -> dict:
+    if not module.folded:
+        raise ValueError("the st target prints folded parameters only (the exported code)")
+    pous = STPrinter(module).pous()
+    for pou in pous:
+        if "]]>" in pou.body_text:
+            raise ValueError(f"{pou.name}: body cannot go into an XML CDATA section")
+    env = environment(TEMPLATES)
+    env.filters["comment"] = comment
+    ctx = dict(pous=pous, header=header_lines(module, "st"), project=BLOCK)
+    return {f"{BLOCK}.st": env.get_template("pous.st.jinja").render(**ctx),
+            f"{BLOCK}.xml": env.get_template("pous.xml.jinja").render(**ctx)}
+
+
+def harness(folder: Path) -> list:
+    raise ValueError("the st target has no runnable harness (no ST runtime is packaged); "
+                     "tests run the generated .st with tests/st_interpreter.py (docs/plc.md)")
