@@ -18,6 +18,12 @@ from generators.commands import BUILD_COMMANDS, run
 COMMANDS = dict(BUILD_COMMANDS, all=("generators.everything",
                                      "generate every target, build the FMU, run the demo"))
 
+
+
+def main(argv=None) -> int:
+    return run("build.py", "Build the EOM 6DOF block's targets and FMU.", COMMANDS, argv,
+               default="all")
+
+
 if __name__ == "__main__":
-    sys.exit(run("build.py", "Build the EOM 6DOF block's targets and FMU.", COMMANDS,
-                 None, default="all"))
+    sys.exit(main())

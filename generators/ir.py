@@ -543,38 +543,77 @@ def hoist_derived(kernels: list, functions: list) -> list:
     return derived
 
 
-def count_ops(body: list, functions: dict | None = None) -> dict:
-    """Floating-point operations of one execution of body (loops multiplied when constant)."""
-    counts = {"add": 0, "mul": 0, "div": 0, "sqrt": 0, "other": 0}
+def count_ops(body: list, functions: dict, result=None) -> dict:
+    """Floating-point operations of one execution as the code is written.
 
-    def expr(e):
-        for n in _tree(e):
+    A call of one of our elementary functions counts as its body's operations; a comparison (and min/max) counts as a compare, a negation as a negation (a
+    sign flip, not an add); both branches of a select count (compiled code often computes both
+    and blends); a loop with a count that is not a constant is reported as an error."""
+    counts = {"add": 0, "mul": 0, "div": 0, "sqrt": 0, "compare": 0, "neg": 0}
+    cache: dict = {}
+
+    def add(into, more, times=1):
+        for k, v in more.items():
+            into[k] += v * times
+
+    def of_function(name):
+        if name not in cache:
+            f = functions[name]
+            cache[name] = count_ops(f.body, functions, f.result)
+        return cache[name]
+
+    def expr(e, into):
+        stack = [e]
+        while stack:
+            n = stack.pop()
+            stack.extend(children(n))
             if isinstance(n, BinOp):
-                counts[{"+": "add", "-": "add", "*": "mul", "/": "div"}[n.op]] += 1
+                into[{"+": "add", "-": "add", "*": "mul", "/": "div"}[n.op]] += 1
             elif isinstance(n, Neg):
-                counts["add"] += 1
+                into["neg"] += 1
+            elif isinstance(n, Compare):
+                into["compare"] += 1
             elif isinstance(n, Call):
-                counts["sqrt" if n.func == "sqrt" else "other"] += 1
+                if n.func == "sqrt":
+                    into["sqrt"] += 1
+                elif n.func in ("min", "max"):
+                    into["compare"] += 1
+                elif n.func == "abs":
+                    into["neg"] += 1
+                else:
+                    add(into, of_function(n.func))
 
-    def run(b, times):
+    def run(b, into):
         for s in b:
             if isinstance(s, Assign):
-                for _ in range(times):
-                    expr(s.expr)
+                expr(s.expr, into)
             else:
-                n = int(s.count.value) if isinstance(s.count, Const) else 1
-                run(s.body, times * n)
+                if not isinstance(s.count, Const):
+                    raise ValueError("a loop count is not a constant: count a folded module")
+                inner = dict.fromkeys(into, 0)
+                run(s.body, inner)
+                add(into, inner, int(s.count.value))
 
-    run(body, 1)
+    run(body, counts)
+    if result is not None:
+        expr(result, counts)
+    counts["flops"] = counts["add"] + counts["mul"] + counts["div"] + counts["sqrt"]
     return counts
 
 
-def _tree(e):
-    stack = [e]
-    while stack:
-        n = stack.pop()
-        yield n
-        stack.extend(children(n))
+def assignment_counts(body: list) -> dict:
+    """How many assignments each local has in body, loops included (each counted once)."""
+    counts: dict = {}
+
+    def count(b):
+        for s in b:
+            if isinstance(s, Assign):
+                if isinstance(s.target, Var):
+                    counts[s.target.name] = counts.get(s.target.name, 0) + 1
+            else:
+                count(s.body)
+    count(body)
+    return counts
 
 
 def locals_of(body: list, result: Expr | None = None) -> list:

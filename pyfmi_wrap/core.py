@@ -44,27 +44,34 @@ void eom_run(eom_block *b, long n, const double T[], const double u[], double y[
 
 
 @lru_cache(maxsize=None)
-def library():
-    """(ffi, lib) of the compiled core, built on first use and cached by source hash."""
+def compile_library(tag: str, source: str, cdef: str, flags: tuple = ()):
+    """(ffi, lib) of the generated runtime-mode core plus ``source`` (declared by ``cdef``),
+    compiled on first use into build/cffi/<tag>-<hash> and reused while the code is the same."""
     import cffi
-    src = generate("c", default_config(), BUILD / "cffi" / "src", folded=False)
-    text = (src / "eom_core.c").read_text() + (src / "eom_core.h").read_text() + RUN_SOURCE
-    key = hashlib.sha256(text.encode()).hexdigest()[:12]
-    folder = BUILD / "cffi" / key
-    name = f"_eom_core_{key}"
+    src = generate("c", default_config(), BUILD / "cffi" / f"{tag}-src", folded=False)
+    text = (src / "eom_core.c").read_text() + (src / "eom_core.h").read_text() + source
+    key = hashlib.sha256((text + cdef + repr(flags)).encode()).hexdigest()[:12]
+    folder = BUILD / "cffi" / f"{tag}-{key}"
+    name = f"_eom_{tag}_{key}"
     found = sorted(folder.glob(f"{name}*.so")) if folder.exists() else []
     if not found:
         ffi = cffi.FFI()
-        ffi.cdef(CDEF)
-        ffi.set_source(name, RUN_SOURCE, sources=[str(src / "eom_core.c")],
+        ffi.cdef(cdef)
+        ffi.set_source(name, source, sources=[str(src / "eom_core.c")],
                        include_dirs=[str(src)], libraries=["m"],
-                       extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math"])
+                       extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math", *flags],
+                       extra_link_args=list(flags))
         folder.mkdir(parents=True, exist_ok=True)
         found = [Path(ffi.compile(tmpdir=str(folder)))]
     spec = importlib.util.spec_from_file_location(name, found[0])
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module.ffi, module.lib
+
+
+def library():
+    """(ffi, lib) of the core with the sample loop eom_run."""
+    return compile_library("core", RUN_SOURCE, CDEF)
 
 
 def parameter_record(values: dict | None = None) -> np.ndarray:

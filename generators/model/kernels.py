@@ -12,6 +12,7 @@ from __future__ import annotations
 from generators import ir
 from generators.ir import Array, ArgRef, Assign, Builder, Function, Kernel, Loop, Module, Param, Var
 from generators.model import elementary, equations as eq, rules
+from generators.optimize import optimize_module
 from generators.model.variables import (INPUT_SCALARS, OUTPUT_SCALARS, PARAMETER_SCALARS,
                                         STATE_SCALARS, default_config, flatten_config)
 
@@ -82,15 +83,7 @@ def _propagate_constants(body: list, evaluator) -> list:
     """Substitute locals assigned exactly once with a constant, then fold; repeat."""
     while True:
         body = ir.fold_constants(body, evaluator)
-        counts: dict = {}
-        def count(b):
-            for s in b:
-                if isinstance(s, Assign):
-                    if isinstance(s.target, Var):
-                        counts[s.target.name] = counts.get(s.target.name, 0) + 1
-                else:
-                    count(s.body)
-        count(body)
+        counts = ir.assignment_counts(body)
         consts = {s.target.name: s.expr for s in body
                   if isinstance(s, Assign) and isinstance(s.target, Var)
                   and isinstance(s.expr, ir.Const) and counts[s.target.name] == 1}
@@ -140,8 +133,11 @@ def _finish(k: Kernel):
     k.locals = ir.locals_of(k.body)
 
 
-def build_module(config: dict, folded: bool = True) -> Module:
-    """The IR module for a complete, validated config (by variable name, as JSON)."""
+def build_module(config: dict, folded: bool = True, optimize: bool = True) -> Module:
+    """The IR module for a complete, validated config (by variable name, as JSON).
+
+    optimize=False skips the speed passes (generators/optimize.py; for measuring them)."""
+    finish = optimize_module if optimize else (lambda m: m)
     values = flatten_config(config)
     functions = elementary_functions()
     evaluator = ir.Evaluator(functions, values)
@@ -156,7 +152,7 @@ def build_module(config: dict, folded: bool = True) -> Module:
             k.body = _propagate_constants(ir.fold_params(k.body, values), evaluator)
         for k in kernels:
             _finish(k)
-        return Module(_used(functions, kernels), kernels, [], True, config)
+        return finish(Module(_used(functions, kernels), kernels, [], True, config))
     kernels.append(check_kernel())
     derived = ir.hoist_derived(kernels[:4], functions)
     index = {n: i for i, n in enumerate(PARAMETER_SCALARS)}
@@ -178,8 +174,8 @@ def build_module(config: dict, folded: bool = True) -> Module:
         k.arrays = [p] + ([d] if reads_d else []) + k.arrays
         _finish(k)
     # the runtime module does not depend on the values: it carries the defaults for its header
-    return Module(_used(functions, kernels), kernels, list(PARAMETER_SCALARS), False,
-                  default_config(), derived)
+    return finish(Module(_used(functions, kernels), kernels, list(PARAMETER_SCALARS), False,
+                         default_config(), derived))
 
 
 def _used(functions, kernels) -> list:

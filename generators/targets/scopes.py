@@ -58,6 +58,10 @@ class DeclaringPrinter(Printer):
     def declaration(self, name: str, mutable: bool) -> str:
         raise NotImplementedError
 
+    def result(self, k: ir.Kernel) -> ir.Array:
+        """The kernel's output array (these languages return it)."""
+        return next(a for a in k.arrays if a.output)
+
     def body(self, body: list, arrays: list, level: int = 1, result=None, where="") -> str:
         self._mutable = reassigned(body, result, where)
         self._declared = set()
@@ -74,3 +78,8 @@ class DeclaringPrinter(Printer):
         if not (isinstance(count, ir.Const) and count.value.is_integer() and count.value >= 0):
             raise ValueError("loop counts must be whole-number constants (folded parameters)")
         return str(int(count.value))
+
+
+def array_sizes(module) -> dict:
+    """The size of every kernel array by name (the same name has one size in every kernel)."""
+    return {a.name: a.size for k in module.kernels for a in k.arrays}

@@ -8,7 +8,7 @@ from pathlib import Path
 from generators import ir
 from generators.ir import Loop
 from generators.targets.printer import environment, header_lines, wrap_comment
-from generators.targets.scopes import DeclaringPrinter
+from generators.targets.scopes import DeclaringPrinter, array_sizes
 
 TEMPLATES = Path(__file__).parent / "templates"
 CXXFLAGS = ["-std=c++17", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra",
@@ -46,13 +46,6 @@ class CppPrinter(DeclaringPrinter):
         out = self.result(k)
         return f"std::array<double, {out.size}> {scope}{k.name}({', '.join(args)})"
 
-    def result(self, k: ir.Kernel) -> ir.Array:
-        return next(a for a in k.arrays if a.output)
-
-
-def _sizes(module) -> dict:
-    return {a.name: a.size for k in module.kernels for a in k.arrays}
-
 
 def render(module) -> dict:
     if not module.folded:
@@ -60,7 +53,7 @@ def render(module) -> dict:
     p = CppPrinter(module)
     env = environment(TEMPLATES)
     ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "cpp"), "// "),
-               natives=p.natives_used(), sizes=_sizes(module), wrap=wrap_comment)
+               natives=p.natives_used(), sizes=array_sizes(module), wrap=wrap_comment)
     return {name: env.get_template(name + ".jinja").render(**ctx)
             for name in ("eom6dof_block.hpp", "eom6dof_block.cpp", "harness.cpp")}
 

@@ -8,7 +8,7 @@ from pathlib import Path
 from generators import ir
 from generators.ir import Loop, Select
 from generators.targets.printer import PREC, environment, header_lines, wrap_comment
-from generators.targets.scopes import DeclaringPrinter
+from generators.targets.scopes import DeclaringPrinter, array_sizes
 
 TEMPLATES = Path(__file__).parent / "templates"
 RUSTFLAGS = ["--edition", "2021", "-O", "-D", "warnings"]
@@ -85,13 +85,6 @@ class RustPrinter(DeclaringPrinter):
             out.append(f"{name}: f64" if a.scalar else f"{name}: &[f64; {a.size}]")
         return ", ".join(out)
 
-    def result(self, k: ir.Kernel) -> ir.Array:
-        return next(a for a in k.arrays if a.output)
-
-
-def _sizes(module) -> dict:
-    return {a.name: a.size for k in module.kernels for a in k.arrays}
-
 
 def render(module) -> dict:
     if not module.folded:
@@ -99,7 +92,7 @@ def render(module) -> dict:
     p = RustPrinter(module)
     env = environment(TEMPLATES)
     ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "rust"), "// "),
-               natives=p.natives_used(), sizes=_sizes(module), wrap=wrap_comment)
+               natives=p.natives_used(), sizes=array_sizes(module), wrap=wrap_comment)
     return {"eom6dof_block.rs": env.get_template("eom6dof_block.rs.jinja").render(**ctx),
             "harness.rs": env.get_template("harness.rs.jinja").render(**ctx)}
 
