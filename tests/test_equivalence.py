@@ -28,3 +28,24 @@ def test_identical_to_c(target, scenario, c_outputs, tmp_path):
     want = c_outputs[scenario.name][:n]
     assert got.shape == want.shape
     assert np.array_equal(got, want), first_difference(got, want)
+
+
+@pytest.mark.parametrize("compiler,std,sources", [
+    ("gcc", "-std=gnu99", ["harness.c", "eom_core.c"]),
+    ("g++", "-std=gnu++17", ["harness.cpp", "eom6dof_block.cpp"])])
+def test_fma_contracting_flags_change_nothing(compiler, std, sources, c_outputs, tmp_path):
+    """The generated C and C++ switch contraction off themselves: built in GNU mode for this
+    machine (FMA where it has it) with contraction asked for, they still give C's doubles."""
+    from tests.scenarios import TANK_EMPTYING
+    from tests.support import built_harness, read_outputs, write_stimulus
+    import subprocess
+    from pathlib import Path
+    target = "c" if compiler == "gcc" else "cpp"
+    folder = Path(built_harness(target, TANK_EMPTYING.config)[0]).parent
+    exe = tmp_path / "fast"
+    subprocess.run([compiler, std, "-O2", "-march=native", "-ffp-contract=fast", "-o", str(exe),
+                    *[str(folder / s) for s in sources], "-lm"], check=True)
+    stim = write_stimulus(tmp_path / "stim.txt", TANK_EMPTYING.rows())
+    subprocess.run([str(exe), str(stim), str(tmp_path / "out.txt")], check=True)
+    got, want = read_outputs(tmp_path / "out.txt"), c_outputs["tank_emptying"]
+    assert np.array_equal(got, want), first_difference(got, want)
