@@ -147,3 +147,25 @@ def test_runtime_parameters_are_refused(target):
     from generators.model.kernels import build_module
     with pytest.raises(ValueError, match="folded parameters only"):
         target.render(build_module(config.complete({})[0], folded=False))
+
+
+def test_java_methods_fit_the_jit(tmp_path):
+    """HotSpot does not compile a method over 8000 bytes of bytecode (DontCompileHugeMethods):
+    the RK4 stages run as a loop so that update stays well under it."""
+    import re
+    import subprocess
+    from generators.generate import generate
+    from generators.model.config import complete
+    folder = generate("java", complete({})[0], tmp_path / "src")
+    subprocess.run(["javac", "-d", str(tmp_path / "classes"), *map(str, (folder / "eom6dof").glob("*.java"))],
+                   check=True)
+    listing = subprocess.run(["javap", "-c", "-p", "-cp", str(tmp_path / "classes"), "eom6dof.Block"],
+                             check=True, capture_output=True, text=True).stdout
+    sizes, method = {}, None
+    for line in listing.splitlines():
+        if re.match(r"^  \S.*\(.*\);$", line):
+            method = line.strip()
+        m = re.match(r"^\s+(\d+): ", line)
+        if m and method:
+            sizes[method] = int(m.group(1))
+    assert sizes and max(sizes.values()) < 8000, sorted(sizes.items(), key=lambda kv: -kv[1])[:3]

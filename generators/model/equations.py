@@ -348,15 +348,27 @@ def update(b, planet, mass, x, u, T):
     s = [b.var(f"x{i + 1}_", x[i]) for i in range(15)]
 
     def substep():
-        k1, _ = derivatives(b, planet, mass, s, u)
-        k1 = b.lets("k1_", k1)
-        k2, _ = derivatives(b, planet, mass, [s[i] + h_half * k1[i] for i in range(15)], u)
-        k2 = b.lets("k2_", k2)
-        k3, _ = derivatives(b, planet, mass, [s[i] + h_half * k2[i] for i in range(15)], u)
-        k3 = b.lets("k3_", k3)
-        k4, _ = derivatives(b, planet, mass, [s[i] + h * k3[i] for i in range(15)], u)
-        k4 = b.lets("k4_", k4)
-        new = [s[i] + h_sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(15)]
+        # The four stages run as a loop over one inlined derivative (the code stays a quarter
+        # of the size); selects give each stage its input and weight, and the sum is formed in
+        # Simulink's order, ((k1 + 2 k2) + 2 k3) + k4 (1.0 * k4 is k4 exactly).
+        stage = b.var("rk_stage", 1.0)
+        k = [b.var(f"k{i + 1}_", 0.0) for i in range(15)]
+        k_sum = [b.var(f"k_sum{i + 1}_", 0.0) for i in range(15)]
+
+        def rk_stage():
+            first, last = ir.eq(stage, 1.0), ir.eq(stage, 4.0)
+            step = b.let("stage_step", select(last, h, h_half))
+            weight = b.let("stage_weight", select(last, 1.0, 2.0))
+            x_stage = b.lets("x_stage", [select(first, s[i], s[i] + step * k[i])
+                                         for i in range(15)])
+            k_new = b.lets("k_stage", derivatives(b, planet, mass, x_stage, u)[0])
+            for i in range(15):
+                b.set(k_sum[i], select(first, k_new[i], k_sum[i] + weight * k_new[i]))
+                b.set(k[i], k_new[i])
+            b.set(stage, stage + 1.0)
+
+        b.loop(4, rk_stage)
+        new = [s[i] + h_sixth * k_sum[i] for i in range(15)]
         new[14] = mass.clamp(new[14])
         new = b.lets("x_next", new)
         for i in range(15):

@@ -139,4 +139,4 @@ def harness(folder: Path) -> list:
                    text=True)
     # HotSpot leaves methods over 8000 bytecode bytes to the interpreter by default; the update
     # kernel (four inlined derivative evaluations per substep) is one of them.
-    return ["java", "-XX:-DontCompileHugeMethods", "-cp", str(classes), f"{PACKAGE}.Harness"]
+    return ["java", "-cp", str(classes), f"{PACKAGE}.Harness"]

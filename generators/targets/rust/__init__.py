@@ -6,7 +6,7 @@ import subprocess
 from pathlib import Path
 
 from generators import ir
-from generators.ir import Loop, Select
+from generators.ir import Loop, Select, Var
 from generators.targets.printer import PREC, environment, header_lines, wrap_comment
 from generators.targets.scopes import DeclaringPrinter, array_sizes
 
@@ -70,9 +70,19 @@ class RustPrinter(DeclaringPrinter):
                 lines.append(f"{pad}for _ in 0..{self.loop_count(s.count)} {{")
                 lines += self.statements(s.body, arrays, level + 1, depth + 1)
                 lines.append(pad + "}")
+            elif self._compound(s):
+                # a = a + x as a += x (clippy's assign_op_pattern; the same operation)
+                rhs = self.expr(s.expr.right, arrays)
+                lines.append(f"{pad}{self.var(s.target.name)} {s.expr.op}= {rhs};")
             else:
                 lines += super().statements([s], arrays, level, depth)
         return lines
+
+    def _compound(self, s) -> bool:
+        e = s.expr
+        return (isinstance(s.target, Var) and s.target.name in self._declared
+                and isinstance(e, ir.BinOp) and isinstance(e.left, Var)
+                and e.left.name == s.target.name)
 
     def parameters(self, k: ir.Kernel) -> str:
         read = self.arrays_read(k)
