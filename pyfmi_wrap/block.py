@@ -156,6 +156,9 @@ class _CoreBackend:
     def __init__(self, config, start_time):
         from pyfmi_wrap.core import Core
         self.core = Core(config)
+        if not np.all(np.isfinite(self.core.state)):
+            raise ValueError("the initial state is not finite (a degenerate configuration, "
+                             "e.g. a body at the planet's centre)")
         self.start_time = self.time = start_time
         self.u = np.zeros(N_INPUTS)
         self.sample_time = float(config["sample_time"])
@@ -175,6 +178,15 @@ class _CoreBackend:
         return self.core.outputs(self.u)
 
     def do_step(self, h, t):
+        """As the FMU: a step whose result is not finite is refused and the state kept."""
+        kept = self.get_state()
+        self._step(h, t)
+        if not np.all(np.isfinite(self.core.state)):
+            self.set_state(kept)
+            raise RuntimeError("the state after the step is not finite: the step is refused, "
+                               "the state is kept")
+
+    def _step(self, h, t):
         self.time = t
         if self.sample_time > 0:
             # MATH.md's rule: one sample for every hit t_j = t0 + j·Ts with t <= t_j < t + h
@@ -221,8 +233,40 @@ class _FmuBackend:
                                instanceName="eom6dof")
         self.flat = flatten_config(config)
         self.start_time = start_time
-        self.slave.instantiate()
-        self._initialize()
+        self.messages = []  # the FMU's warnings and errors, newest last
+        self.slave.instantiate(callbacks=self._callbacks(), loggingOn=True)
+        self.slave.setDebugLogging(True, ["logStatusWarning", "logStatusError"])
+        try:
+            self._call(self._initialize)
+        except Exception:
+            self.close()
+            raise
+
+    def _callbacks(self):
+        from ctypes import byref
+        from fmpy import fmi2
+        from fmpy.logging import addLoggerProxy
+
+        def logger(env, instance, status, category, message):
+            self.messages.append(message.decode("utf-8", "replace"))
+            del self.messages[:-20]
+        cb = fmi2.fmi2CallbackFunctions()
+        cb.logger = fmi2.fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
+        cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
+        addLoggerProxy(byref(cb))
+        self._keep = (cb, logger)  # the FMU calls these for as long as it lives
+        return cb
+
+    def _call(self, action, *args):
+        """Run an FMI call; a refusal raises RuntimeError with the FMU's own reason."""
+        from fmpy.fmi1 import FMICallException
+        self.messages.clear()
+        try:
+            return action(*args)
+        except FMICallException as e:
+            reason = self.messages[-1] if self.messages else str(e)
+            raise RuntimeError(f"the FMU refused: {reason}") from None
 
     def _initialize(self):
         s = self.slave
@@ -241,12 +285,13 @@ class _FmuBackend:
         return self.slave.getReal(OUTPUT_VRS)
 
     def do_step(self, h, t):
-        self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        """A refused step raises; the FMU keeps its state (set_state or reset continues)."""
+        self._call(self.slave.doStep, t, h)
         self.time = t + h
 
     def reset(self):
-        self.slave.reset()
-        self._initialize()
+        self._call(self.slave.reset)
+        self._call(self._initialize)
 
     def get_state(self):
         state = self.slave.getFMUstate()
@@ -259,9 +304,9 @@ class _FmuBackend:
     def set_state(self, blob):
         if len(blob) < 8:
             raise ValueError("not a state of the FMU backend")
-        state = self.slave.deSerializeFMUstate(blob[8:])
+        state = self._call(self.slave.deSerializeFMUstate, blob[8:])
         try:
-            self.slave.setFMUstate(state)
+            self._call(self.slave.setFMUstate, state)
         finally:
             self.slave.freeFMUstate(state)
         self.time, = struct.unpack("<d", blob[:8])
@@ -269,6 +314,8 @@ class _FmuBackend:
     def close(self):
         try:
             self.slave.terminate()
+        except Exception:  # an instance in the error state cannot terminate; free it anyway
+            pass
         finally:
             self.slave.freeInstance()
             shutil.rmtree(self.folder, ignore_errors=True)

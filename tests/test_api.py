@@ -173,3 +173,22 @@ def test_readme_variable_table_is_the_generated_one():
     from pyfmi_wrap.cli_info import table
     readme = (Path(__file__).parent.parent / "README.md").read_text()
     assert table(markdown=True) in readme
+
+
+def test_a_step_that_goes_non_finite_is_refused_and_the_state_kept():
+    for backend in ("fmu", "core"):
+        with Block(CONFIG, backend=backend) as body:
+            body.step(F=[1.0, 0.0, 0.0], h=0.01)
+            kept = body.get_state()
+            with pytest.raises(RuntimeError, match="not finite"):
+                body.step(F=[1e308, 1e308, 0.0], h=1e3)
+            body.set_state(kept)  # the state is kept; restoring it continues the run
+            assert body.get_state() == kept
+            body.step(F=[1.0, 0.0, 0.0], h=0.01)
+
+
+def test_a_body_at_the_planet_centre_is_refused():
+    centre = {"equatorial_radius": 1000.0, "flattening": 0.0, "initial_location": [0, 0, -1000]}
+    for backend in ("core", "fmu"):
+        with pytest.raises((ValueError, RuntimeError), match="initial state is not finite"):
+            Block(centre, backend=backend)

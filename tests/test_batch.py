@@ -35,3 +35,13 @@ def test_one_config_many_bodies_and_continuing():
     core = Core({"substeps": 2})
     _, want = core.run(np.full(20, 0.01), [1.0, 0, 0, 0, 0.01, 0, 0], outputs=False)
     assert all(np.array_equal(x[:, i, :], want[10:]) for i in range(5))
+
+
+def test_bodies_with_different_substeps_and_sample_times():
+    configs = [{"substeps": 1 + k % 3, "sample_time": 0.0 if k % 2 else 0.03,
+                "initial_body_rates": [0.3, 0.1 * k, -0.2]} for k in range(11)]
+    T = np.full(15, 0.02)
+    got = Batch(configs).run(T, [0.1, 0.0, 0.2, 0.0, 0.01, 0.0, -0.1])
+    for i, config in enumerate(configs):
+        _, want = Core(config).run(T, [0.1, 0.0, 0.2, 0.0, 0.01, 0.0, -0.1], outputs=False)
+        assert np.array_equal(got[:, i, :], want), f"body {i} differs"

@@ -17,11 +17,24 @@ class PythonPrinter(Printer):
     def select(self, cond, a, b):
         return f"({a} if {cond} else {b})"
 
+    def binop(self, op, a, b):
+        # a division by a non-zero literal cannot raise; any other goes through IEEE _div
+        if op == "/" and not _nonzero_literal(b):
+            return f"_div({a}, {b})"
+        return super().binop(op, a, b)
+
     def loop_open(self, count, depth):
         return f"for _i{depth} in range(int({count})):"
 
     def loop_close(self):
         return ""
+
+
+def _nonzero_literal(text: str) -> bool:
+    try:
+        return float(text.strip("()")) != 0.0
+    except ValueError:
+        return False
 
 
 def render(module) -> dict:
