@@ -59,10 +59,14 @@ def measure(args) -> dict:
                     "speedup": 1e3 * numpy_us / core["passes"]["substep_ns"]}
     out["scipy"] = baselines.equal_accuracy(args.stop_time or (10.0 if q else 100.0), 1e-4,
                                             args.repeats)
+    m = args.target_substeps
+    scale = max(1, m // 10)  # fewer samples where each costs more
     samples = {"default": 200, "python": 20, "matlab": 5} if q else \
-        {"default": 2000, "python": 200, "matlab": 20, "java": 4000}
-    out["targets"] = software.all_targets({"substeps": 1}, samples, args.repeats,
+        {"default": max(200, 2000 // scale), "python": max(20, 200 // scale),
+         "matlab": max(5, 20 // scale), "java": max(400, 4000 // scale)}
+    out["targets"] = software.all_targets({"substeps": m}, samples, args.repeats,
                                           only=["c", "python"] if q else None)
+    out["targets_substeps"] = m
     return out
 
 
@@ -108,7 +112,7 @@ def table(r: dict) -> str:
     add(f"  equal accuracy ({s['tolerance_m']:g} m after {s['stop_time_s']:g} s): core vs scipy",
         f"{s['speedup']:.0f}x")
     for name, t in r["targets"].items():
-        add(f"target {name}, per 1,000 samples (substeps=1)",
+        add(f"target {name}, per 1,000 samples (substeps={r['targets_substeps']})",
             f"{t['ms_per_1000_samples']:.2f} ms" if "ms_per_1000_samples" in t else t["status"])
     return "\n".join(lines)
 
@@ -116,6 +120,8 @@ def table(r: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small counts (CI): about a minute")
+    ap.add_argument("--target-substeps", type=int, default=None,
+                    help="substeps of the per-target timings (default 100; 1 with --quick)")
     ap.add_argument("--json", default="build/benchmarks/results.json", help="output JSON path")
     ap.add_argument("--repeats", type=int, default=None, help="best of N for Python timings")
     ap.add_argument("--stop-time", type=float, default=None,
@@ -124,6 +130,7 @@ def main(argv=None) -> int:
                     help="batch sizes")
     args = ap.parse_args(argv)
     args.repeats = args.repeats or (1 if args.quick else 3)
+    args.target_substeps = args.target_substeps or (1 if args.quick else 100)
     result = measure(args)
     print(table(result))
     path = Path(args.json)
