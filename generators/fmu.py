@@ -202,6 +202,7 @@ def _environment() -> jinja2.Environment:
 
 
 def render(config: dict) -> dict:
+    from generators.simulink import CAVEATS
     """modelDescription.xml, documentation/index.html and sources/eom_fmu_config.h."""
     module = build_module(config, folded=False)
     ctx = _rows(config, module)
@@ -213,7 +214,8 @@ def render(config: dict) -> dict:
         sources=SOURCES, step=repr(sample_time if sample_time > 0 else 0.01),
         outputs=[v for v in ctx["variables"] if v["causality"] == "output"],
         index={v["name"]: i + 1 for i, v in enumerate(ctx["variables"])},
-        config=config)
+        config=config, simulink_caveats=[" ".join(c.split()).removeprefix("- ")
+                                          for c in CAVEATS.split("\n- ")])
     env = _environment()
     return {
         "modelDescription.xml": env.get_template("modelDescription.xml.jinja").render(**ctx),

@@ -174,7 +174,8 @@ def test_archive_layout_and_exports(default):
     exported = [s for s in nm[2::3]]
     assert exported and all(s.startswith("fmi2") for s in exported), exported
     html = (default / "documentation" / "index.html").read_text()
-    for piece in ("DCM_bi[1,2]", "initial_location[1]", "xg_0", "kg.m2", "differs"):
+    for piece in ("DCM_bi[1,2]", "initial_location[1]", "xg_0", "kg.m2", "differs",
+                  "no SampleTime", "ptype &#39;Custom&#39;", "substeps"):
         assert piece in html
 
 
