@@ -93,3 +93,17 @@ def test_folded_c_and_python_identical(values, rows, tmp_path):
     # folding the parameters changes no double: the runtime core gives the same
     y, x = Core(values).run([r[0] for r in rows], np.array(rows)[:, 1:])
     assert bits(np.hstack([y, x])) == bits(c)
+
+
+def test_degenerate_state_gives_the_same_bits():
+    """A body at the planet's centre: every target divides by zero the IEEE way (C's bits,
+    NaN sign included, from the Python target too)."""
+    values = {"initial_location": [0.0, 0.0, -1000.0], "equatorial_radius": 1000.0,
+              "flattening": 0.0, "planet_rotation_rate": 0.0, "substeps": 1}
+    config, _ = complete(values)
+    flat = flatten_config(config)
+    py = RUNTIME_PYTHON.Block([flat[n] for n in PARAMETER_SCALARS])
+    core = Core(values)
+    assert not np.all(np.isfinite(core.state))
+    assert bits(py.state) == bits(core.state)
+    assert bits(py.outputs([0.0] * 7)) == bits(core.outputs(np.zeros(7)))
