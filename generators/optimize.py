@@ -12,8 +12,8 @@ loop from locals the loop does not assign is still reused inside it.
 from __future__ import annotations
 
 from generators import ir
-from generators.ir import (ArgRef, Assign, BinOp, Call, Compare, Const, Logic, Loop, Neg,
-                           Param, Select, Var)
+from generators.ir import (ArgRef, Assign, BinOp, Call, Const, Logic, Loop, Neg, Param,
+                           Select, Var)
 
 PREFIX = "common"
 RESULT = "__result__"  # a function's result, as the last assignment while it is optimised

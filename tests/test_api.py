@@ -10,7 +10,7 @@ import pytest
 from generators.model.config import ConfigError
 from generators.model.variables import OUTPUT_SCALARS
 from pyfmi_wrap import demo
-from pyfmi_wrap.block import Block
+from pyfmi_wrap.block import Block, Outputs
 from pyfmi_wrap.core import Core
 from pyfmi_wrap.simulate import RESULT_DTYPE, simulate, to_csv, read_csv
 
@@ -160,8 +160,6 @@ def test_demo_is_physically_sane():
     # the quaternion stays unit: rebuild the run on the core and read its state
     core = Core(demo.CONFIG)
     for k in range(len(r) - 1):
-        y = core.outputs(np.zeros(7))
-        from pyfmi_wrap.block import Outputs
         u = demo.gravity_input(t[k], Outputs(core.outputs(np.zeros(7))))
         core.update(np.concatenate([u["F"], u["M"], [u["m_dot"]]]), demo.STEP)
         q = core.state[6:10]

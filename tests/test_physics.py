@@ -6,7 +6,6 @@ runs the same checks over a shorter horizon (it is bit-identical to C: test_equi
 from __future__ import annotations
 
 import importlib.util
-import math
 
 import numpy as np
 import pytest

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 from generators import ir
-from generators.ir import ArgRef, Param, fmax, fmin, select, sqrt
+from generators.ir import Param, fmax, fmin, select, sqrt
 from generators.model import elementary as el
 
 PI = math.pi

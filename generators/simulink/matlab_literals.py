@@ -281,13 +281,17 @@ class _Parser:
 
     def unary(self) -> Matrix:
         if self.tok.text in ("+", "-"):
-            op = self.take().text
-            self.nest()
-            value = self.unary()
-            self.depth -= 1
-            return value if op == "+" else Matrix(value.rows, value.cols,
-                                                  tuple(-x for x in value.data))
+            return self.signed(self.unary)
         return self.power()
+
+    def signed(self, operand) -> Matrix:
+        """A leading + or - applied to what operand() parses next."""
+        op = self.take().text
+        self.nest()
+        value = operand()
+        self.depth -= 1
+        return value if op == "+" else Matrix(value.rows, value.cols,
+                                              tuple(-x for x in value.data))
 
     def power(self) -> Matrix:
         value = self.postfix()
@@ -298,12 +302,7 @@ class _Parser:
 
     def exponent(self) -> Matrix:
         if self.tok.text in ("+", "-"):
-            op = self.take().text
-            self.nest()
-            value = self.exponent()
-            self.depth -= 1
-            return value if op == "+" else Matrix(value.rows, value.cols,
-                                                  tuple(-x for x in value.data))
+            return self.signed(self.exponent)
         return self.postfix()
 
     def postfix(self) -> Matrix:

@@ -83,3 +83,15 @@ class DeclaringPrinter(Printer):
 def array_sizes(module) -> dict:
     """The size of every kernel array by name (the same name has one size in every kernel)."""
     return {a.name: a.size for k in module.kernels for a in k.arrays}
+
+
+def render_folded(module, printer: DeclaringPrinter, target: str, templates, names) -> dict:
+    """The named templates of a declare-at-first-assignment language (// comments), which
+    exports folded parameters only."""
+    from generators.targets.printer import environment, header_lines, wrap_comment
+    if not module.folded:
+        raise ValueError(f"the {target} target exports folded parameters only")
+    env = environment(templates)
+    ctx = dict(module=module, p=printer, header=wrap_comment(header_lines(module, target), "// "),
+               natives=printer.natives_used(), sizes=array_sizes(module), wrap=wrap_comment)
+    return {name: env.get_template(name + ".jinja").render(**ctx) for name in names}

@@ -11,7 +11,7 @@ same IEEE operations as scalar code, so every body gets the doubles of eom_updat
 from __future__ import annotations
 
 from generators import ir
-from generators.ir import ArgRef, Assign, Loop, Var
+from generators.ir import Assign, Loop, Var
 from generators.targets.c import CPrinter
 
 

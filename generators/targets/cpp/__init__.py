@@ -7,8 +7,7 @@ from pathlib import Path
 
 from generators import ir
 from generators.ir import Loop
-from generators.targets.printer import environment, header_lines, wrap_comment
-from generators.targets.scopes import DeclaringPrinter, array_sizes
+from generators.targets.scopes import DeclaringPrinter, render_folded
 
 TEMPLATES = Path(__file__).parent / "templates"
 CXXFLAGS = ["-std=c++17", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra",
@@ -48,14 +47,8 @@ class CppPrinter(DeclaringPrinter):
 
 
 def render(module) -> dict:
-    if not module.folded:
-        raise ValueError("the cpp target exports folded parameters only")
-    p = CppPrinter(module)
-    env = environment(TEMPLATES)
-    ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "cpp"), "// "),
-               natives=p.natives_used(), sizes=array_sizes(module), wrap=wrap_comment)
-    return {name: env.get_template(name + ".jinja").render(**ctx)
-            for name in ("eom6dof_block.hpp", "eom6dof_block.cpp", "harness.cpp")}
+    return render_folded(module, CppPrinter(module), "cpp", TEMPLATES,
+                         ("eom6dof_block.hpp", "eom6dof_block.cpp", "harness.cpp"))
 
 
 def compile_command(folder: Path) -> list:

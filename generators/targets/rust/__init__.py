@@ -7,8 +7,8 @@ from pathlib import Path
 
 from generators import ir
 from generators.ir import Loop, Select, Var
-from generators.targets.printer import PREC, environment, header_lines, wrap_comment
-from generators.targets.scopes import DeclaringPrinter, array_sizes
+from generators.targets.printer import PREC
+from generators.targets.scopes import DeclaringPrinter, render_folded
 
 TEMPLATES = Path(__file__).parent / "templates"
 RUSTFLAGS = ["--edition", "2021", "-O", "-D", "warnings"]
@@ -97,14 +97,8 @@ class RustPrinter(DeclaringPrinter):
 
 
 def render(module) -> dict:
-    if not module.folded:
-        raise ValueError("the rust target exports folded parameters only")
-    p = RustPrinter(module)
-    env = environment(TEMPLATES)
-    ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "rust"), "// "),
-               natives=p.natives_used(), sizes=array_sizes(module), wrap=wrap_comment)
-    return {"eom6dof_block.rs": env.get_template("eom6dof_block.rs.jinja").render(**ctx),
-            "harness.rs": env.get_template("harness.rs.jinja").render(**ctx)}
+    return render_folded(module, RustPrinter(module), "rust", TEMPLATES,
+                         ("eom6dof_block.rs", "harness.rs"))
 
 
 def compile_commands(folder: Path) -> list:
