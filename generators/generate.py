@@ -27,7 +27,7 @@ def generate(target: str, config: dict, out: Path | None = None, folded: bool = 
 
 def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--target", required=True,
-                        help=f"one of {', '.join(targets.ALL)}, or all (every software target)")
+                        help=f"one of {', '.join(targets.ALL)}, or all (the seven software targets)")
     parser.add_argument("--config", help="JSON file of parameter values by FMU name")
     parser.add_argument("--out", help="output folder (default build/generated/<target>)")
 
@@ -36,9 +36,9 @@ def main(args) -> int:
     config, warnings = configs.load(args.config)
     for w in warnings:
         print(f"warning: {w}")
-    names = targets.available() if args.target == "all" else [args.target]
-    if args.target == "all":
-        names = [n for n in names if n in targets.SOFTWARE]
+    # "all": the seven software targets (the six languages and Structured Text); the HDL
+    # targets need a small planet (docs/hdl.md) and are asked for by name
+    names = targets.SOFTWARE + targets.PLC if args.target == "all" else [args.target]
     for name in names:
         out = Path(args.out) / name if args.out and len(names) > 1 else args.out
         folder = generate(name, config, out)

@@ -373,20 +373,24 @@ def calls_in(body: list, result: Expr | None = None) -> set:
 
 
 # ---------------------------------------------------------------- evaluation (Python doubles)
-_BIN = {
-    "+": lambda a, b: a + b,
-    "-": lambda a, b: a - b,
-    "*": lambda a, b: a * b,
-    "/": lambda a, b: a / b if b != 0 else math.copysign(math.inf, a) * math.copysign(1, b)
-    if a != 0 and not math.isnan(a) else math.nan,
-}
+def _divide(a, b):
+    """IEEE division (Python raises on a zero divisor)."""
+    if b != 0:
+        return a / b
+    if a != a or a == 0:
+        return math.inf - math.inf  # the hardware's default NaN, as compiled code gives
+    return math.copysign(math.inf, a) * math.copysign(1.0, b)
+
+
+_BIN = {"+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b,
+        "/": _divide}
 _CMP = {"<": lambda a, b: a < b, "<=": lambda a, b: a <= b, ">": lambda a, b: a > b,
         ">=": lambda a, b: a >= b, "==": lambda a, b: a == b, "!=": lambda a, b: a != b}
 
 
 def _native(name, args):
     if name == "sqrt":
-        return math.sqrt(args[0]) if args[0] >= 0 else math.nan
+        return math.sqrt(args[0]) if args[0] >= 0 else math.inf - math.inf
     if name == "abs":
         return abs(args[0])
     if name == "min":
