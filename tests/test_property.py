@@ -79,8 +79,12 @@ def test_runtime_c_and_python_identical(values, rows):
 
 
 def bits(values):
-    """The IEEE bit patterns (NaN-exact equality)."""
-    return np.asarray(values, dtype=float).view(np.uint64).tolist()
+    """The IEEE bit patterns, every NaN as one pattern: IEEE 754 leaves the sign and payload of
+    a NaN made from two NaNs to the hardware and the compiler's operand order, so a NaN is
+    compared as "a NaN" and every other double bit for bit."""
+    a = np.array(values, dtype=float)
+    a[np.isnan(a)] = np.nan
+    return a.view(np.uint64).tolist()
 
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow,
@@ -96,8 +100,8 @@ def test_folded_c_and_python_identical(values, rows, tmp_path):
 
 
 def test_degenerate_state_gives_the_same_bits():
-    """A body at the planet's centre: every target divides by zero the IEEE way (C's bits,
-    NaN sign included, from the Python target too)."""
+    """A body at the planet's centre: every target divides by zero the IEEE way (the same
+    infinities and NaNs where C has them, from the Python target too)."""
     values = {"initial_location": [0.0, 0.0, -1000.0], "equatorial_radius": 1000.0,
               "flattening": 0.0, "planet_rotation_rate": 0.0, "substeps": 1}
     config, _ = complete(values)
