@@ -98,3 +98,18 @@ def test_generate_all_writes_the_seven_software_targets(tmp_path):
     assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         ["python", "c", "cpp", "rust", "java", "matlab", "st"])
+
+
+@pytest.mark.parametrize("target,needle", [
+    ("c", "switches FMA contraction off"), ("cpp", "switches FMA contraction off"),
+    ("rust", "never contracts to FMA"), ("java", "strict IEEE 754"),
+    ("matlab", "IEEE doubles"), ("python", "IEEE doubles"), ("st", "no fused multiply-add")])
+def test_headers_say_what_generated_them_and_the_arithmetic_caveat(target, needle, tmp_path):
+    from generators.generate import generate
+    config, _ = complete({"initial_mass": 1.25})
+    folder = generate(target, config, tmp_path)
+    text = "\n".join(p.read_text() for p in sorted(folder.rglob("*")) if p.is_file())
+    assert "python build.py generate --target " + target in text
+    import re
+    assert re.search(r'"initial_mass":\W*1\.25', text)  # the configuration, however wrapped
+    assert needle in " ".join(text.split())
