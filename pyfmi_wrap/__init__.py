@@ -1,12 +1,14 @@
 """Python user API of the EOM 6DOF Simple Variable Mass ECEF Quaternion block.
 
-Block (one body over the FMU or the in-process C core), simulate (a run as a structured
+Config (the parameters, typed and checked), Block (one body over the FMU or the in-process C
+core), simulate (a run as a structured
 array), plot (an overview figure), Batch (many bodies in one C loop), sweep (many runs on
 Dask)."""
 from pyfmi_wrap.batch import Batch
 from pyfmi_wrap.block import Block, Outputs
+from pyfmi_wrap.config import Config
 from pyfmi_wrap.plots import plot
 from pyfmi_wrap.simulate import simulate, to_csv, to_dataframe
 from pyfmi_wrap.sweep import sweep
 
-__all__ = ["Batch", "Block", "Outputs", "plot", "simulate", "sweep", "to_csv", "to_dataframe"]
+__all__ = ["Batch", "Block", "Config", "Outputs", "plot", "simulate", "sweep", "to_csv", "to_dataframe"]

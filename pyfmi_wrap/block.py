@@ -72,9 +72,11 @@ def as_inputs(F=None, M=None, m_dot=None, u=None) -> np.ndarray:
 class Block:
     """One body. backend="fmu" (default) drives the FMU with fmpy; "core" the cffi C core."""
 
-    def __init__(self, config: dict | None = None, *, backend: str = "fmu", fmu=None,
+    def __init__(self, config=None, *, backend: str = "fmu", fmu=None,
                  start_time: float = 0.0, step: float = 0.01, **parameters):
-        values = dict(config or {})
+        """config: a Config, or a dict of parameter values by FMU name; parameters: more
+        values by name (they win)."""
+        values = dict(config.as_dict() if hasattr(config, "as_dict") else config or {})
         values.update(parameters)
         self.config, self.warnings = configs.complete(values)
         self.start_time = float(start_time)

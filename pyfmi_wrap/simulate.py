@@ -56,7 +56,7 @@ def time_grid(start_time: float, stop_time: float, step: float) -> np.ndarray:
     return start_time + step * np.arange(n + 1)
 
 
-def simulate(config: dict | None = None, stop_time: float = 1.0, step: float = 0.01,
+def simulate(config=None, stop_time: float = 1.0, step: float = 0.01,
              inputs=None, *, backend: str = "fmu", start_time: float = 0.0, progress=None,
              block: Block | None = None) -> np.ndarray:
     """Outputs at every communication point start_time, +step, ..., stop_time.

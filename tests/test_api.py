@@ -190,3 +190,22 @@ def test_a_body_at_the_planet_centre_is_refused():
     for backend in ("core", "fmu"):
         with pytest.raises((ValueError, RuntimeError), match="initial state is not finite"):
             Block(centre, backend=backend)
+
+
+def test_typed_config_is_checked_and_round_trips(tmp_path):
+    from pyfmi_wrap import Config
+    from generators.simulink import export
+    cfg = Config(initial_location=[45, 7, 10000], initial_mass=1.5, substeps=20)
+    assert cfg.initial_location == [45.0, 7.0, 10000.0] and cfg.substeps == 20
+    assert cfg.replace(substeps=3).substeps == 3 and cfg.substeps == 20
+    with pytest.raises(ConfigError, match="substeps = 0"):
+        cfg.replace(substeps=0)
+    assert any("clamped" in w for w in Config(initial_mass=9.0).warnings)
+    cfg.to_json(tmp_path / "c.json")
+    assert Config.from_json(tmp_path / "c.json") == cfg
+    with Block(cfg, backend="core") as a, Block(cfg.as_dict(), backend="core") as b:
+        assert np.array_equal(a.step(F=[1, 0, 0]).values, b.step(F=[1, 0, 0]).values)
+    # through the Simulink bridge: what crosses (substeps does not) comes back
+    export.export(cfg.as_dict(), tmp_path / "sl")
+    back = Config.from_simulink(tmp_path / "sl" / export.SNIPPET)
+    assert back == cfg.replace(substeps=100)
