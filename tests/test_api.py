@@ -209,3 +209,18 @@ def test_typed_config_is_checked_and_round_trips(tmp_path):
     export.export(cfg.as_dict(), tmp_path / "sl")
     back = Config.from_simulink(tmp_path / "sl" / export.SNIPPET)
     assert back == cfg.replace(substeps=100)
+
+
+def test_readme_examples_run(tmp_path, monkeypatch):
+    import re
+    from pathlib import Path
+    from generators.fmu import cached_fmu
+    readme = (Path(__file__).parent.parent / "README.md").read_text()
+    examples = re.findall(r"```python\n(.*?)```", readme, re.S)
+    assert len(examples) >= 2
+    monkeypatch.chdir(tmp_path)
+    fmu = str(cached_fmu({}))
+    for code in examples:
+        exec(compile(code.replace('"build/EOM_6DOF_Simple_Variable_Mass_ECEF_Quaternion.fmu"',
+                                  repr(fmu)), "README.md", "exec"), {})
+    assert (tmp_path / "overview.png").stat().st_size > 10_000
