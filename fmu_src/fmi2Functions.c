@@ -700,6 +700,9 @@ fmi2Status fmi2CancelStep(fmi2Component component)
 }
 
 /* ---------------------------------------------------------------- stepping */
+/* One fmi2DoStep performs at most this many samples (sample_time > 0): a step must end. */
+#define MAX_SAMPLES_PER_STEP 1e7
+
 /* One sample Phi(x, u, T) on s; 0 (s untouched) when the result is not finite. */
 static int sample(model_state *s, double T)
 {
@@ -742,7 +745,13 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
         if (h > 0.0 && !sample(&s, h)) goto non_finite;
     } else {
         /* every hit t_start + j Ts in [tc, tc + h); one within 1e-9 Ts of tc + h is the next
-           step's; the inputs are those set at tc */
+           step's; the inputs are those set at tc. A step must end: too many hits is refused. */
+        if ((end - hit_time(&s, s.next_hit)) / ts > MAX_SAMPLES_PER_STEP) {
+            snprintf(why, sizeof why, "communicationStepSize = %.17g holds more than %.0f "
+                     "samples of sample_time = %.17g: the step is refused", h,
+                     MAX_SAMPLES_PER_STEP, ts);
+            return fail(c, f, why);
+        }
         while (hit_time(&s, s.next_hit) < end - 1e-9 * ts) {
             eom_outputs(s.p, s.d, s.x, s.u, s.held_outputs);
             if (!sample(&s, ts)) goto non_finite;

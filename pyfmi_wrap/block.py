@@ -194,6 +194,9 @@ class _CoreBackend:
             # MATH.md's rule: one sample for every hit t_j = t0 + j·Ts with t <= t_j < t + h
             # (a hit within 1e-9·Ts of t + h belongs to the next step)
             end = self.time + h
+            if (end - (self.start_time + self.hits * self.sample_time)) / self.sample_time > 1e7:
+                raise RuntimeError(f"communicationStepSize = {h!r} holds more than 1e7 samples "
+                                   f"of sample_time = {self.sample_time!r}: the step is refused")
             while self.start_time + self.hits * self.sample_time < end - 1e-9 * self.sample_time:
                 self.held = self.core.outputs(self.u)
                 self.core.update(self.u, self.sample_time)

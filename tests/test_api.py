@@ -224,3 +224,11 @@ def test_readme_examples_run(tmp_path, monkeypatch):
         exec(compile(code.replace('"build/EOM_6DOF_Simple_Variable_Mass_ECEF_Quaternion.fmu"',
                                   repr(fmu)), "README.md", "exec"), {})
     assert (tmp_path / "overview.png").stat().st_size > 10_000
+
+
+def test_a_step_of_too_many_samples_is_refused_not_hung():
+    for backend in ("fmu", "core"):
+        with Block(sample_time=1e-9, backend=backend) as body:
+            with pytest.raises(RuntimeError, match="more than (1e7|10000000) samples"):
+                body.step(h=1.0)
+            body.step(h=1e-8)  # the refusal changed nothing: ten samples go through
