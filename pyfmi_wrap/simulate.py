@@ -11,7 +11,7 @@ import time as clock
 import numpy as np
 
 from generators.model.variables import INPUT_SCALARS, OUTPUT_SCALARS
-from pyfmi_wrap.block import Block, Outputs, as_inputs
+from pyfmi_wrap.block import Block, as_inputs
 
 RESULT_DTYPE = np.dtype([("time", float)] + [(n, float) for n in OUTPUT_SCALARS])
 
@@ -101,11 +101,6 @@ def _progress(bar, wanted, started, done, total):
     if bar is not None:
         bar.update(1)
     return bar
-
-
-def outputs_at(result: np.ndarray, k: int) -> Outputs:
-    """Row k of a result as named outputs."""
-    return Outputs([result[k][n] for n in OUTPUT_SCALARS])
 
 
 def to_csv(result: np.ndarray, path) -> None:

@@ -48,10 +48,6 @@ def fit(f, w, a, b, deg):
     return coeffs, float(mp.log(err, 2)) if err else -999.0
 
 
-def _sqrt_safe(z):
-    return mp.sqrt(z) if z > 0 else mp.mpf(0)
-
-
 # h(z) with its z -> 0 limits: series avoid 0/0 at the left end.
 def h_sin(z):   # sin(r) = r + r^3 h(z)
     if z < mp.mpf("1e-30"):
