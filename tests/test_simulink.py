@@ -516,7 +516,7 @@ def test_literal_values(text, value):
     ("[1 2", LiteralError), ("1 2", LiteralError), ("zeros(10000)", LiteralError),
     ("(" * 60 + "1" + ")" * 60, LiteralError), ("eye(3)^2", LiteralError), ("1i", LiteralError),
     ("[1 2; 3]", LiteralError), ("", LiteralError), ("x" * 20000, LiteralError),
-])
+], ids=lambda v: v[:24] + "..." if isinstance(v, str) and len(v) > 24 else None)
 def test_literal_refusals(text, error):
     with pytest.raises(error):
         evaluate(text)
