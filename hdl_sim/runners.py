@@ -79,7 +79,7 @@ def build(bench, simulator: str) -> Build:
         argv = ["vvp", "-n", str(folder / "eom_tb.vvp")]
     elif simulator == "verilator":
         _compile([["verilator", "--binary", "--timing", "-j", "2", "--top-module", "eom_tb",
-                   "-Wno-fatal", "-Mdir", "obj", "-o", "eom_tb", *sources]], folder)
+                   "-Wall", "-Mdir", "obj", "-o", "eom_tb", *sources]], folder)
         argv = [str(folder / "obj" / "eom_tb")]
     else:
         _compile([["ghdl", "-a", *GHDL, *sources], ["ghdl", "-e", *GHDL, "eom_tb"]], folder)
