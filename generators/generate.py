@@ -40,6 +40,11 @@ def main(args) -> int:
     # targets need a small planet (docs/hdl.md) and are asked for by name
     names = targets.SOFTWARE + targets.PLC if args.target == "all" else [args.target]
     for name in names:
+        if name in targets.HDL:
+            from generators.targets.hdl_ports import saturation_warning
+            warning = saturation_warning(config)
+            if warning:
+                print(f"warning: {warning}")
         out = Path(args.out) / name if args.out and len(names) > 1 else args.out
         folder = generate(name, config, out)
         print(f"{name}: {folder}")

@@ -108,3 +108,14 @@ def test_quantiser():
     want = [0, 1, 0, 2, -1, 0, round(32767.99 * 65536), CODE_MAX, CODE_MAX, CODE_MIN, CODE_MIN,
             CODE_MIN, 0, CODE_MAX, CODE_MIN]
     assert to_codes(values).tolist() == want
+
+
+def test_an_earth_sized_planet_is_warned_about(tmp_path):
+    import subprocess
+    import sys
+    earth = subprocess.run([sys.executable, "build.py", "generate", "--target", "verilog",
+                            "--out", str(tmp_path / "earth")], capture_output=True, text=True)
+    assert earth.returncode == 0 and "does not fit the Q16.16 ports" in earth.stdout
+    from generators.targets.hdl_ports import saturation_warning
+    from generators.model.config import complete
+    assert saturation_warning(complete(HDL_SCENARIOS[0].config)[0]) is None

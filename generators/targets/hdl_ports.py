@@ -79,3 +79,13 @@ def check_unique(names) -> None:
         if n.lower() in seen:
             raise ValueError(f"generated HDL name {n!r} is used twice (case-insensitively)")
         seen.add(n.lower())
+
+
+def saturation_warning(config: dict) -> str | None:
+    """A planet whose positions do not fit the Q16.16 ports, said before anyone simulates it."""
+    reach = config["equatorial_radius"] + abs(config["initial_location"][2])
+    if reach * SCALE <= CODE_MAX:
+        return None
+    return (f"equatorial_radius + |altitude| = {reach:g} does not fit the Q16.16 ports "
+            f"(|value| < 32768): X_ECEF will read saturated codes; the HDL targets are for "
+            f"small planets (docs/hdl.md)")
