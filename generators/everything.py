@@ -8,6 +8,7 @@ import time
 from generators import targets
 from generators.generate import BUILD, generate
 from generators.model import config as configs
+from generators.targets.hdl_ports import saturation_warning
 
 
 def add_arguments(parser: argparse.ArgumentParser):
@@ -32,6 +33,8 @@ def main(args) -> int:
                 raise RuntimeError(f"{name}: building the harness failed:\n{e.stderr}") from None
         print(f"{name:14s} {folder.relative_to(BUILD.parent)}{built} "
               f"({time.monotonic() - started:.1f} s)")
+        if name == targets.HDL[0] and saturation_warning(config):
+            print(f"{'':14s} note: {saturation_warning(config)}")
     from generators.fmu import build_fmu
     fmu = build_fmu(config, BUILD)
     print(f"{'fmu':14s} {fmu.relative_to(BUILD.parent)}")
