@@ -9,7 +9,7 @@ from tests.scenarios import SOFTWARE_SCENARIOS
 from tests.support import first_difference, run_target
 
 # Interpreted targets run a shorter (but still real) stretch of each scenario.
-SAMPLES = {"matlab": 25}
+SAMPLES = {"matlab": 200}
 
 
 @pytest.fixture(scope="module")
