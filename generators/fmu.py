@@ -20,7 +20,7 @@ from pathlib import Path
 import jinja2
 
 from generators import ir
-from generators.generate import BUILD, ROOT, generate
+from generators.generate import BUILD, ROOT, generate, source_hash
 from generators.model import config as configs
 from generators.model import variables as table
 from generators.model.kernels import build_module
@@ -225,15 +225,6 @@ def render(config: dict) -> dict:
 
 
 # ---------------------------------------------------------------- building
-def _source_hash() -> str:
-    h = hashlib.sha256()
-    for folder in (ROOT / "generators", FMU_SRC):
-        for path in sorted(folder.rglob("*")):
-            if path.is_file() and path.suffix in (".py", ".jinja", ".c", ".h"):
-                h.update(path.name.encode() + path.read_bytes())
-    return h.hexdigest()
-
-
 def compile_binary(sources: Path, library: Path, extra_flags=()) -> Path:
     """Core + glue into a shared library exporting only the fmi2* functions."""
     library.parent.mkdir(parents=True, exist_ok=True)
@@ -274,7 +265,7 @@ def cached_fmu(config: dict | None = None) -> Path:
     """The FMU of a configuration in the build cache (built on first use, keyed by the
     configuration and the generator and glue sources)."""
     config, _ = configs.complete(config)
-    key = hashlib.sha256((json.dumps(config, sort_keys=True) + _source_hash()).encode())
+    key = hashlib.sha256((json.dumps(config, sort_keys=True) + source_hash(FMU_SRC)).encode())
     cached = CACHE / key.hexdigest()[:16]
     fmu = cached / f"{table.MODEL_IDENTIFIER}.fmu"
     if not fmu.exists():

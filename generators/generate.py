@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
+from functools import lru_cache
 from pathlib import Path
 
 from generators import targets
@@ -23,6 +26,34 @@ def generate(target: str, config: dict, out: Path | None = None, folded: bool = 
         if not path.exists() or path.read_text() != text:
             path.write_text(text)
     return folder
+
+
+def source_hash(*folders: Path) -> str:
+    """A hash of the generator's sources (and of any other folders given): what a cache of
+    generated and built code is keyed on, so an edit anywhere rebuilds it."""
+    return _source_hash(tuple(Path(f) for f in (ROOT / "generators", *folders)))
+
+
+@lru_cache(maxsize=None)
+def _source_hash(folders: tuple) -> str:
+    h = hashlib.sha256()
+    for folder in folders:
+        for path in sorted(folder.rglob("*")):
+            if path.is_file() and path.suffix in (".py", ".jinja", ".c", ".h"):
+                h.update(path.name.encode() + path.read_bytes())
+    return h.hexdigest()
+
+
+def built_harness(target: str, config: dict) -> list:
+    """Generate and build a software target's harness for a complete config, once per config
+    and generator source (cached under build/harnesses); returns its argv."""
+    key = hashlib.sha256((json.dumps(config, sort_keys=True) + source_hash()).encode())
+    folder = BUILD / "harnesses" / target / key.hexdigest()[:16]
+    stamp = folder / ".argv.json"
+    if not stamp.exists():
+        generate(target, config, folder)
+        stamp.write_text(json.dumps(targets.load(target).harness(folder)))
+    return json.loads(stamp.read_text())
 
 
 def add_arguments(parser: argparse.ArgumentParser):

@@ -1,40 +1,14 @@
 """Expected outputs: the C target run on the Q16.16-quantised inputs, quantised the same way."""
 from __future__ import annotations
 
-import hashlib
-import json
 import subprocess
 from pathlib import Path
 
 import numpy as np
 
-from generators import targets
-from generators.generate import BUILD, generate
+from generators.generate import built_harness
 from generators.model.variables import INPUT_SCALARS, OUTPUT_SCALARS
 from hdl_sim.quantise import to_codes, to_values
-
-CACHE = BUILD / "hdl-sim" / "c-reference"
-GENERATORS = Path(__file__).resolve().parent.parent / "generators"
-
-
-def _source_hash() -> str:
-    h = hashlib.sha256()
-    for path in sorted(GENERATORS.rglob("*")):
-        if path.is_file() and path.suffix in (".py", ".jinja"):
-            h.update(path.read_bytes())
-    return h.hexdigest()
-
-
-def c_harness(config: dict) -> list:
-    """Generate and build the C harness for a complete config once (cached); its argv."""
-    key = hashlib.sha256((json.dumps(config, sort_keys=True) + _source_hash()).encode())
-    folder = CACHE / key.hexdigest()[:16]
-    stamp = folder / ".argv.json"
-    if not stamp.exists():
-        generate("c", config, folder)
-        stamp.write_text(json.dumps(targets.load("c").harness(folder)))
-    return json.loads(stamp.read_text())
-
 
 def input_codes(rows) -> np.ndarray:
     """Q16.16 codes of the stimulus inputs (samples x 7; the T column is dropped)."""
@@ -51,7 +25,7 @@ def expected_codes(config: dict, T: float, codes: np.ndarray, workdir: Path) -> 
     with open(stimulus, "w") as f:
         for u in to_values(codes):
             f.write(" ".join(repr(float(v)) for v in [T, *u]) + "\n")
-    subprocess.run(c_harness(config) + [str(stimulus), str(outputs)], check=True,
+    subprocess.run(built_harness("c", config) + [str(stimulus), str(outputs)], check=True,
                    capture_output=True, text=True)
     y = np.loadtxt(outputs, ndmin=2)[:, :len(OUTPUT_SCALARS)]
     return to_codes(y)

@@ -1,17 +1,12 @@
 """Test support: generate a target, run its harness on a stimulus, read the outputs back."""
 from __future__ import annotations
 
-import hashlib
-import json
 from pathlib import Path
 
 import numpy as np
 
-from generators import targets
-from generators.generate import BUILD, generate
+from generators import generate
 from generators.model import config as configs
-
-CACHE = BUILD / "test-targets"
 
 
 def write_stimulus(path: Path, rows) -> Path:
@@ -27,31 +22,9 @@ def read_outputs(path: Path) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(len(rows), 70)
 
 
-def _generator_hash() -> str:
-    h = hashlib.sha256()
-    for path in sorted((Path(__file__).parent.parent / "generators").rglob("*")):
-        if path.is_file() and path.suffix in (".py", ".jinja"):
-            h.update(path.read_bytes())
-    return h.hexdigest()
-
-
-GENERATOR_HASH = _generator_hash()
-
-
 def built_harness(target: str, values: dict) -> list:
-    """Generate and build a target's harness once per (target, config, generator source);
-    returns its argv."""
-    config, _ = configs.complete(values)
-    key = hashlib.sha256((json.dumps(config, sort_keys=True) + GENERATOR_HASH).encode())
-    key = key.hexdigest()[:16]
-    folder = CACHE / target / key
-    stamp = folder / ".argv.json"
-    if stamp.exists():
-        return json.loads(stamp.read_text())
-    generate(target, config, folder)
-    argv = targets.load(target).harness(folder)
-    stamp.write_text(json.dumps(argv))
-    return argv
+    """The harness argv of a target for a config given by parameter values (defaults filled)."""
+    return generate.built_harness(target, configs.complete(values)[0])
 
 
 def run_target(target: str, values: dict, rows, workdir: Path, timeout=900) -> np.ndarray:
