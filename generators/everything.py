@@ -33,8 +33,9 @@ def main(args) -> int:
                 raise RuntimeError(f"{name}: building the harness failed:\n{e.stderr}") from None
         print(f"{name:14s} {folder.relative_to(BUILD.parent)}{built} "
               f"({time.monotonic() - started:.1f} s)")
-        if name == targets.HDL[0] and saturation_warning(config):
-            print(f"{'':14s} note: {saturation_warning(config)}")
+        warning = saturation_warning(config) if name == targets.HDL[0] else None
+        if warning:
+            print(f"{'':14s} note: {warning}")
     from generators.fmu import build_fmu
     fmu = build_fmu(config, BUILD)
     print(f"{'fmu':14s} {fmu.relative_to(BUILD.parent)}")
