@@ -34,12 +34,9 @@ def target_ms_per_1000(target: str, values: dict, samples: int, repeats: int) ->
 
 def all_targets(values: dict, samples: dict, repeats: int, only=None) -> dict:
     out = {}
-    present = targets.available()
     for name in targets.SOFTWARE:
         if only is not None and name not in only:
             out[name] = {"status": "skipped (--quick)"}
-        elif name not in present:
-            out[name] = {"status": "unavailable: not implemented yet"}
         else:
             try:
                 out[name] = {"ms_per_1000_samples": target_ms_per_1000(

@@ -60,7 +60,7 @@ def _direct_feedthrough(module) -> dict:
     """Output scalar index -> the input indices it reads at the same instant, from the IR of
     the outputs kernel (a data-flow pass: locals carry the union of what they were built from;
     loop bodies run twice so that loop-carried locals settle)."""
-    kernel = next(k for k in module.kernels if k.name == "outputs")
+    kernel = module.kernel("outputs")
     reads: dict = {}
     result: dict = {}
 
@@ -75,9 +75,12 @@ def _direct_feedthrough(module) -> dict:
 
     def run(body, outer):
         for s in body:
-            if isinstance(s, ir.Loop):
+            exprs, bodies = ir.parts(s)
+            if bodies:
+                inner = outer.union(*(inputs_of(e) for e in exprs))
                 for _ in range(2):
-                    run(s.body, outer | inputs_of(s.count))
+                    for b in bodies:
+                        run(b, inner)
                 continue
             deps = inputs_of(s.expr) | outer
             if isinstance(s.target, ir.Var):
@@ -202,8 +205,8 @@ def _environment() -> jinja2.Environment:
 
 
 def render(config: dict) -> dict:
-    from generators.simulink import CAVEATS
     """modelDescription.xml, documentation/index.html and sources/eom_fmu_config.h."""
+    from generators.simulink import CAVEATS
     module = build_module(config, folded=False)
     ctx = _rows(config, module)
     sample_time = float(config["sample_time"])

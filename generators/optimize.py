@@ -5,15 +5,15 @@ Common-subexpression elimination only: a subtree that is evaluated twice with th
 a local. IEEE arithmetic is deterministic, so the values are the ones the unoptimised code gives,
 in every target. No algebra is done (``0.0 * x`` is not 0 for x = -1, inf or NaN).
 
-Straight-line blocks are the unit: the statements of a body or of one loop body. A loop is a
-barrier for new locals (none is hoisted into or out of a loop), but a value computed before a
-loop from locals the loop does not assign is still reused inside it.
+Straight-line blocks are the unit: the statements of a body or of one nested body (a loop's,
+an if's arms). A compound statement is a barrier for new locals (none is hoisted into or out of
+it), but a value computed before it from locals it does not assign is still reused inside.
 """
 from __future__ import annotations
 
 from generators import ir
-from generators.ir import (ArgRef, Assign, BinOp, Call, Const, Logic, Loop, Neg, Param,
-                           Select, Var)
+from generators.ir import ArgRef, Assign, BinOp, Call, Const, Logic, Neg, Param, Select, Var
+from generators.ir.builder import ARRAY_NAMES
 
 PREFIX = "common"
 RESULT = "__result__"  # a function's result, as the last assignment while it is optimised
@@ -55,20 +55,6 @@ class _Names:
                 return name
 
 
-def _assigned(body: list) -> set:
-    out = set()
-    for s in body:
-        if isinstance(s, Assign):
-            out.add(_slot(s.target))
-        else:
-            out |= _assigned(s.body)
-    return out
-
-
-def _slot(target):
-    return target.name if isinstance(target, Var) else (target.array, target.index)
-
-
 class _Block:
     """One straight-line block: versions of the assigned slots and the values held in locals."""
 
@@ -102,14 +88,15 @@ class _Block:
         """The version changes that rewriting body makes (counting looks ahead with them)."""
         for s in body:
             if isinstance(s, Assign):
-                self.bump(_slot(s.target))
-            else:
-                inside = _assigned(s.body)
-                for slot in inside:
-                    self.bump(slot)
-                self.replay(s.body)
-                for slot in inside:
-                    self.bump(slot)
+                self.bump(ir.slot(s.target))
+                continue
+            inside = set().union(*(ir.assigned_slots(b) for b in ir.parts(s)[1]))
+            for slot in inside:
+                self.bump(slot)
+            for b in ir.parts(s)[1]:
+                self.replay(b)
+            for slot in inside:
+                self.bump(slot)
 
     # ---------------------------------------------------------------- counting
     def count(self, e, memo, counts, conditional=False):
@@ -129,7 +116,8 @@ class _Block:
         counts: dict = {}
         saved = dict(self.versions)
         for s in body:  # count with the versions each statement sees
-            self.count(s.expr if isinstance(s, Assign) else s.count, {}, counts)
+            for e in ir.parts(s)[0]:
+                self.count(e, {}, counts)
             self.replay([s])
         self.versions.clear()
         self.versions.update(saved)
@@ -139,7 +127,7 @@ class _Block:
             if isinstance(s, Assign):
                 out.append(self.assign(s, common, out))
             else:
-                out.append(self.loop(s, common, out))
+                out.append(self.compound(s, common, out))
         return out
 
     def assign(self, s: Assign, common, out) -> Assign:
@@ -150,21 +138,23 @@ class _Block:
             expr = held
         else:
             expr = self.rewrite_children(s.expr, memo, common, out)
-        self.bump(_slot(s.target))
+        self.bump(ir.slot(s.target))
         if isinstance(s.target, Var) and _worth(s.expr) and held is None:
             self.available[k] = (s.target.name, self.versions[s.target.name])
         return Assign(s.target, expr)
 
-    def loop(self, s: Loop, common, out) -> Loop:
-        count = self.rewrite(s.count, {}, common, out)
-        inside = _assigned(s.body)
+    def compound(self, s, common, out):
+        """A loop or an if: its own expressions here, each nested body a block of its own."""
+        exprs, bodies = ir.parts(s)
+        exprs = tuple(self.rewrite(e, {}, common, out) for e in exprs)
+        inside = set().union(*(ir.assigned_slots(b) for b in bodies))
         for slot in inside:
-            self.bump(slot)  # a later iteration sees other values
-        inner = _Block(self.names, self.versions, dict(self.available))
-        body = inner.run(s.body)
+            self.bump(slot)  # a later iteration (or the other arm) sees other values
+        bodies = tuple(_Block(self.names, self.versions, dict(self.available)).run(b)
+                       for b in bodies)
         for slot in inside:
-            self.bump(slot)  # the loop may also have run zero times
-        return Loop(count, body)
+            self.bump(slot)  # a loop may also have run zero times, an arm not at all
+        return s.with_parts(exprs, bodies)
 
     def held(self, k):
         hit = self.available.get(k)
@@ -224,18 +214,10 @@ def _branch(e, i) -> bool:
 def _propagate_copies(body: list) -> list:
     """``a = b`` with both assigned once: read b wherever a was read and drop the copy."""
     counts = ir.assignment_counts(body)
-    copies = {}
-
-    def find(b):
-        for s in b:
-            if isinstance(s, Assign):
-                if (isinstance(s.target, Var) and isinstance(s.expr, Var)
-                        and s.target.name != RESULT and counts[s.target.name] == 1
-                        and counts.get(s.expr.name, 0) == 1):
-                    copies[s.target.name] = s.expr.name
-            else:
-                find(s.body)
-    find(body)
+    copies = {s.target.name: s.expr.name for s in ir.walk_statements(body)
+              if isinstance(s, Assign) and isinstance(s.target, Var) and isinstance(s.expr, Var)
+              and s.target.name != RESULT and counts[s.target.name] == 1
+              and counts.get(s.expr.name, 0) == 1}
     if not copies:
         return body
 
@@ -244,21 +226,13 @@ def _propagate_copies(body: list) -> list:
             name = copies[name]
         return name
 
-    def drop(b):
-        out = []
-        for s in b:
-            if isinstance(s, Assign):
-                if not (isinstance(s.target, Var) and s.target.name in copies):
-                    out.append(s)
-            else:
-                out.append(Loop(s.count, drop(s.body)))
-        return out
-    return ir.map_body(drop(body),
+    def drop(s, exprs, bodies):
+        copy = isinstance(s, Assign) and isinstance(s.target, Var) and s.target.name in copies
+        return [] if copy else None
+    return ir.map_body(ir.map_statements(body, drop),
                        lambda n: Var(source(n.name)) if isinstance(n, Var) and n.name in copies
                        else None)
 
 
 def _taken(body: list, arrays) -> set:
-    names = {a.name for a in arrays} | set(ir.locals_of(body))
-    names |= {"x", "u", "y", "t", "p", "d", "xdot", "x_next", "status"}
-    return names
+    return {a.name for a in arrays} | set(ir.locals_of(body)) | ARRAY_NAMES

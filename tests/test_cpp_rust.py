@@ -71,11 +71,13 @@ def test_rust_is_clippy_clean(tmp_path):
 
 def test_local_used_outside_its_first_block_is_refused():
     from generators.ir import Assign, Const, Loop, Var
-    from generators.targets.scopes import reassigned
+    from generators.targets.scopes import placements
     inner = Var("inner")
     body = [Loop(Const(3.0), [Assign(inner, Const(1.0))]), Assign(Var("after"), inner + 1.0)]
+    printer = rust.RustPrinter(build_module(default_config()))
     with pytest.raises(ValueError, match="'inner' is used before or outside the block"):
-        reassigned(body, where="test")
+        printer.body(body, [], where="test")
     carried = Var("carried")
-    assert reassigned([Assign(carried, Const(0.0)),
-                       Loop(Const(3.0), [Assign(carried, carried + 1.0)])]) == {"carried"}
+    places = placements([Assign(carried, Const(0.0)),
+                         Loop(Const(3.0), [Assign(carried, carried + 1.0)])])
+    assert places["carried"].mutable and places["carried"].inline

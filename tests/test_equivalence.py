@@ -21,8 +21,6 @@ def c_outputs(tmp_path_factory):
 @pytest.mark.parametrize("scenario", SOFTWARE_SCENARIOS, ids=lambda s: s.name)
 @pytest.mark.parametrize("target", [t for t in targets.SOFTWARE if t != "c"])
 def test_identical_to_c(target, scenario, c_outputs, tmp_path):
-    if target not in targets.available():
-        pytest.fail(f"target {target} is not implemented")
     n = SAMPLES.get(target, scenario.samples)
     got = run_target(target, scenario.config, scenario.rows(n), tmp_path)
     want = c_outputs[scenario.name][:n]

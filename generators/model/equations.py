@@ -54,6 +54,14 @@ def _call(name, *args):
 
 def sin(b, x): return _call("sin", x)
 def cos(b, x): return _call("cos", x)
+
+
+def sin_cos(b, x, name):
+    """sin x and cos x as adjacent locals, which the kernels compute from one argument
+    reduction (kernels.fuse_sin_cos)."""
+    return b.let(f"sin_{name}", sin(b, x)), b.let(f"cos_{name}", cos(b, x))
+
+
 def atan2(b, y, x): return _call("atan2", y, x)
 def asin(b, x): return _call("asin", x)
 
@@ -133,9 +141,9 @@ def quaternion_from_dcm(b, C):
 
 def dcm_body_from_euler(b, phi, theta, psi):
     """C_be, the 3-2-1 rotation from NED to body axes."""
-    sp, cp = b.let("sin_phi", sin(b, phi)), b.let("cos_phi", cos(b, phi))
-    st, ct = b.let("sin_theta", sin(b, theta)), b.let("cos_theta", cos(b, theta))
-    ss, cs = b.let("sin_psi", sin(b, psi)), b.let("cos_psi", cos(b, psi))
+    sp, cp = sin_cos(b, phi, "phi")
+    st, ct = sin_cos(b, theta, "theta")
+    ss, cs = sin_cos(b, psi, "psi")
     return [[ct * cs, ct * ss, -st],
             [sp * st * cs - cp * ss, sp * st * ss + cp * cs, sp * ct],
             [cp * st * cs + sp * ss, cp * st * ss - sp * cs, cp * ct]]
@@ -157,7 +165,7 @@ def dcm_ned_from_ecef(b, sin_mu, cos_mu, sin_l, cos_l):
 
 def dcm_ecef_from_eci(b, LG):
     """C_fi(LG)"""
-    c, s = b.let("cos_lg", cos(b, LG)), b.let("sin_lg", sin(b, LG))
+    s, c = sin_cos(b, LG, "lg")
     return [[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]]
 
 
@@ -171,8 +179,8 @@ def radii(b, planet, sin_mu):
 
 
 def lla_to_ecef(b, planet, mu, l, h):
-    smu, cmu = b.let("sin_mu", sin(b, mu)), b.let("cos_mu", cos(b, mu))
-    sl, cl = b.let("sin_l", sin(b, l)), b.let("cos_l", cos(b, l))
+    smu, cmu = sin_cos(b, mu, "mu")
+    sl, cl = sin_cos(b, l, "l")
     N, _ = radii(b, planet, smu)
     return [(N + h) * cmu * cl, (N + h) * cmu * sl, (N * (1.0 - planet.e2) + h) * smu]
 
@@ -190,13 +198,13 @@ class Geodetic:
         e2R = planet.e2 * planet.R
 
         def bowring_pass():
-            sb = b.let("sin_beta", sin(b, beta))
-            cb = b.let("cos_beta", cos(b, beta))
+            sb, cb = sin_cos(b, beta, "beta")
             b.set(mu, atan2(b, z + ep2b * sb * sb * sb, s - e2R * cb * cb * cb))
-            b.set(beta, atan2(b, (1.0 - planet.f) * sin(b, mu), cos(b, mu)))
+            smu, cmu = sin_cos(b, mu, "mu_pass")
+            b.set(beta, atan2(b, (1.0 - planet.f) * smu, cmu))
 
         b.loop(BOWRING_PASSES, bowring_pass)
-        smu, cmu = b.let("sin_mu_raw", sin(b, mu)), b.let("cos_mu_raw", cos(b, mu))
+        smu, cmu = sin_cos(b, mu, "mu_raw")
         N, _ = radii(b, planet, smu)
         self.h = b.let("altitude", s * cmu + (z + planet.e2 * N * smu) * smu - N)
         # at the axis atan2 may return |μ| > π/2: fold it back and turn the longitude over
@@ -207,8 +215,7 @@ class Geodetic:
                                            select(turned < -PI, turned + 2.0 * PI, turned)))
         self.sin_mu = b.let("sin_mu", select(ir.ne(over, 0.0), sin(b, self.mu), smu))
         self.cos_mu = b.let("cos_mu", select(ir.ne(over, 0.0), cos(b, self.mu), cmu))
-        self.sin_l = b.let("sin_l", sin(b, self.l))
-        self.cos_l = b.let("cos_l", cos(b, self.l))
+        self.sin_l, self.cos_l = sin_cos(b, self.l, "l")
         self.N, self.Mr = radii(b, planet, self.sin_mu)
 
 
@@ -308,8 +315,7 @@ def initial_state(b, planet, mass):
     Xf = b.lets("xf0_", lla_to_ecef(b, planet, mu0, l0, P("initial_location[3]")))
     Vb = vec("initial_velocity")
     C_be0 = let_matrix(b, "dcm_be0_", dcm_body_from_euler(b, *vec("initial_euler")))
-    C_ef0 = dcm_ned_from_ecef(b, b.let("sin_lat0", sin(b, mu0)), b.let("cos_lat0", cos(b, mu0)),
-                              b.let("sin_lon0", sin(b, l0)), b.let("cos_lon0", cos(b, l0)))
+    C_ef0 = dcm_ned_from_ecef(b, *sin_cos(b, mu0, "lat0"), *sin_cos(b, l0, "lon0"))
     q = quaternion_from_dcm(b, let_matrix(b, "dcm_bf0_", matmul(C_be0, C_ef0)))
     m = b.let("m0", mass.clamp(P("initial_mass")))
     LG = P("celestial_longitude_greenwich") * DEG2RAD

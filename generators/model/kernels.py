@@ -10,7 +10,7 @@ Both modes run the same operations on the same values, so they give the same dou
 from __future__ import annotations
 
 from generators import ir
-from generators.ir import Array, ArgRef, Assign, Builder, Function, Kernel, Loop, Module, Param, Var
+from generators.ir import Array, ArgRef, Assign, Builder, Function, Kernel, Module, Param, Var
 from generators.model import elementary, equations as eq, rules
 from generators.optimize import optimize_module
 from generators.model.variables import (INPUT_SCALARS, OUTPUT_SCALARS, PARAMETER_SCALARS,
@@ -105,27 +105,52 @@ def _drop_unread(body: list, result=None) -> list:
                 if isinstance(n, Var):
                     read.add(n.name)
 
-        def keep(b):
-            out = []
-            for s in b:
-                if isinstance(s, Assign):
-                    if isinstance(s.target, Var) and s.target.name not in read:
-                        continue
-                    out.append(s)
-                else:
-                    out.append(Loop(s.count, keep(s.body)))
-            return out
-        new = keep(body)
-        if len(_flat(new)) == len(_flat(body)):
+        def unread(s, exprs, bodies):
+            dead = isinstance(s, Assign) and isinstance(s.target, Var) and s.target.name not in read
+            return [] if dead else None
+        new = ir.map_statements(body, unread)
+        if sum(1 for _ in ir.walk_statements(new)) == sum(1 for _ in ir.walk_statements(body)):
             return new
         body = new
 
 
-def _flat(body):
-    out = []
-    for s in body:
-        out.extend([s] if isinstance(s, Assign) else [s] + _flat(s.body))
-    return out
+def fuse_sin_cos(body: list) -> list:
+    """Adjacent ``s = sin(v); c = cos(v)`` (either order) of the same local or argument become
+    elementary.sincos inlined: one argument reduction, bit-identical to the two calls."""
+    taken = {n.lower() for n in ir.locals_of(body)}
+
+    def pair(first, second):
+        if not all(isinstance(s, Assign) and isinstance(s.target, Var) for s in (first, second)):
+            return None
+        calls = [s.expr for s in (first, second)]
+        if not all(isinstance(c, ir.Call) and len(c.args) == 1 for c in calls):
+            return None
+        if {c.func for c in calls} != {"sin", "cos"}:
+            return None
+        a, b = (c.args[0] for c in calls)
+        same = (isinstance(a, Var) and isinstance(b, Var) and a.name == b.name
+                and a.name != first.target.name) or (
+            isinstance(a, ArgRef) and isinstance(b, ArgRef) and (a.array, a.index) == (b.array, b.index))
+        return a if same else None
+
+    def fuse(block):
+        out, k = [], 0
+        while k < len(block):
+            arg = pair(block[k], block[k + 1]) if k + 1 < len(block) else None
+            if arg is None:
+                out.append(block[k])
+                k += 1
+                continue
+            b = Builder()
+            b._taken |= taken
+            s, c = elementary.sincos(b, arg)
+            taken.update(n.lower() for n in b.local_names)
+            by_func = {block[k].expr.func: block[k], block[k + 1].expr.func: block[k + 1]}
+            out += b.body + [Assign(by_func["sin"].target, s), Assign(by_func["cos"].target, c)]
+            k += 2
+        return out
+
+    return ir.map_blocks(body, fuse)
 
 
 def _finish(k: Kernel):
@@ -137,24 +162,25 @@ def build_module(config: dict, folded: bool = True, optimize: bool = True) -> Mo
     """The IR module for a complete, validated config (by variable name, as JSON).
 
     optimize=False skips the speed passes (generators/optimize.py; for measuring them)."""
-    finish = optimize_module if optimize else (lambda m: m)
     values = flatten_config(config)
     functions = elementary_functions()
+    finish = (lambda m: _speed(m, functions)) if optimize else (lambda m: m)
     evaluator = ir.Evaluator(functions, values)
     kernels = block_kernels()
     for f in functions:
         f.locals = ir.locals_of(f.body)
     if folded:
-        init = kernels[0]
+        init = next(k for k in kernels if k.name == "initialize")
         x0 = evaluator.kernel(init)["x"]
         init.body = [Assign(ArgRef("x", i), ir.Const(v)) for i, v in enumerate(x0)]
-        for k in kernels[1:]:
-            k.body = _propagate_constants(ir.fold_params(k.body, values), evaluator)
+        for k in kernels:
+            if k is not init:
+                k.body = _propagate_constants(ir.fold_params(k.body, values), evaluator)
         for k in kernels:
             _finish(k)
         return finish(Module(_used(functions, kernels), kernels, [], True, config))
+    derived = ir.hoist_derived(kernels, functions)
     kernels.append(check_kernel())
-    derived = ir.hoist_derived(kernels[:4], functions)
     index = {n: i for i, n in enumerate(PARAMETER_SCALARS)}
     dindex = {n: i for i, (n, _) in enumerate(derived)}
 
@@ -176,6 +202,16 @@ def build_module(config: dict, folded: bool = True, optimize: bool = True) -> Mo
     # the runtime module does not depend on the values: it carries the defaults for its header
     return finish(Module(_used(functions, kernels), kernels, list(PARAMETER_SCALARS), False,
                          default_config(), derived))
+
+
+def _speed(module: Module, functions: list) -> Module:
+    """The speed passes: common subexpressions, then one reduction for each sin/cos pair."""
+    optimize_module(module)
+    for k in module.kernels:
+        k.body = fuse_sin_cos(k.body)
+        k.locals = ir.locals_of(k.body)
+    module.functions = _used(functions, module.kernels)
+    return module
 
 
 def _used(functions, kernels) -> list:

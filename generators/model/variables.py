@@ -62,12 +62,6 @@ class Variable:
     def quantity_of(self, k: int) -> str:
         return self.quantity[k] if isinstance(self.quantity, tuple) else self.quantity
 
-    def flat_default(self) -> list:
-        d = self.default
-        if not self.shape:
-            return [d]
-        return [v for row in d for v in row] if len(self.shape) == 2 else list(d)
-
 
 V3 = (3,)
 M33 = (3, 3)

@@ -19,20 +19,4 @@ def load(name: str):
     """The target module for a language name; a clear error lists the valid ones."""
     if name not in ALL:
         raise ValueError(f"unknown target {name!r}; valid targets: {', '.join(ALL)}, all")
-    try:
-        return importlib.import_module(f"generators.targets.{name}")
-    except ModuleNotFoundError as e:
-        if e.name == f"generators.targets.{name}":
-            raise ValueError(f"target {name!r} is not implemented yet") from None
-        raise
-
-
-def available() -> list:
-    out = []
-    for n in ALL:
-        try:
-            load(n)
-            out.append(n)
-        except ValueError:
-            pass
-    return out
+    return importlib.import_module(f"generators.targets.{name}")

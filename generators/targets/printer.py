@@ -7,13 +7,14 @@ evaluates the same operations in the same order.
 from __future__ import annotations
 
 import json
+import textwrap
 from pathlib import Path
 
 import jinja2
 
 from generators import ir
-from generators.ir import (ArgRef, Assign, BinOp, Call, Compare, Const, Logic, Loop, Neg, Select,
-                           Var)
+from generators.ir import ArgRef, Var
+from generators.ir.lower import names
 
 PREC = {"select": 1, "or": 2, "and": 3, "not": 4, "cmp": 5, "+": 6, "-": 6, "*": 7, "/": 7,
         "neg": 8, "atom": 9}
@@ -52,7 +53,7 @@ configuration resource task with of exp expt mux sel limit lt le gt ge eq ne mov
 """.split())
 
 # What each language needs for its doubles to be the IEEE doubles written (file headers).
-CAVEATS = {
+ARITHMETIC_CAVEATS = {
     "c": "Compile without fast-math; the file itself switches FMA contraction off (GCC and "
          "clang pragmas), so every operation is rounded as written and the doubles equal "
          "every other target's.",
@@ -64,23 +65,35 @@ CAVEATS = {
               "nothing to set.",
     "st": "The PLC must compute LREAL as IEEE 754 binary64 with every operation rounded as "
           "written (no fused multiply-add, no fast-math optimisation).",
-    "hdl": "Simulation only: the cores compute in real (IEEE doubles in Icarus, Verilator and "
-           "GHDL); only the ports are Q16.16.",
 }
-CAVEATS["cpp"] = CAVEATS["c"]
+_HDL_CAVEAT = ("Simulation only: the cores compute in real (IEEE doubles in Icarus, Verilator "
+               "and GHDL); only the ports are Q16.16.")
+ARITHMETIC_CAVEATS.update(cpp=ARITHMETIC_CAVEATS["c"], vhdl=_HDL_CAVEAT, verilog=_HDL_CAVEAT,
+                          systemverilog=_HDL_CAVEAT)
 
 
 class Printer:
-    """Expression and statement printing for a C-like language."""
+    """Expressions and statements of a C-like language, one method per node kind.
+
+    ``print_<Kind>`` of an expression returns (text, precedence); of a statement, its lines at
+    an indentation level. A language overrides the kinds (or the small spelling hooks below)
+    that differ; a kind without a method raises. Languages without a conditional expression
+    set ``lowers_selects``: their bodies pass through the select lowering first."""
 
     indent = "    "
     comparison = {"<": "<", "<=": "<=", ">": ">", ">=": ">=", "==": "==", "!=": "!="}
     logic_ops = {"and": "&&", "or": "||", "not": "!"}
     natives = {"sqrt": "sqrt", "abs": "fabs", "min": "eom_min", "max": "eom_max"}
     statement_end = ";"
+    lowers_selects = False  # no conditional expression: every Select becomes an If
+    lowers_minmax = False   # min/max become the selects they mean, then Ifs
+    temporary_prefix = "choice"
 
     def __init__(self, module: ir.Module):
         self.module = module
+        self._arrays: dict = {}
+        self._depth = 0
+        self.temporaries: list = []
 
     # ------------------------------------------------------------ names
     def function_name(self, name: str) -> str:
@@ -96,7 +109,7 @@ class Printer:
             return ref.array
         return f"{ref.array}[{ref.index}]"
 
-    # ------------------------------------------------------------ expressions
+    # ------------------------------------------------------------ spelling hooks
     def literal(self, v: float) -> str:
         return ir.literal(v)
 
@@ -118,46 +131,6 @@ class Printer:
             return f"{self.logic_ops['not']}({args[0]})"
         return f" {self.logic_ops[op]} ".join(args)
 
-    def expr(self, e: ir.Expr, arrays: dict | None = None) -> str:
-        self._arrays = arrays or {}
-        return self._expr(e)[0]
-
-    def _wrap(self, e, prec, right=False):
-        text, p = self._expr(e)
-        if p < prec or (right and p == prec):
-            return f"({text})"
-        return text
-
-    def _expr(self, e) -> tuple:
-        if isinstance(e, Const):
-            text = self.literal(e.value)
-            return text, PREC["neg"] if text.startswith("-") else PREC["atom"]
-        if isinstance(e, Var):
-            return self.var(e.name), PREC["atom"]
-        if isinstance(e, ArgRef):
-            return self.arg(self._arrays.get(e.array), e), PREC["atom"]
-        if isinstance(e, BinOp):
-            p = PREC[e.op]
-            return self.binop(e.op, self._wrap(e.left, p), self._wrap(e.right, p, True)), p
-        if isinstance(e, Neg):
-            return self.negate(self._wrap(e.operand, PREC["atom"])), PREC["neg"]
-        if isinstance(e, Compare):
-            p = PREC["cmp"]
-            return (f"{self._wrap(e.left, p + 1)} {self.comparison[e.op]} "
-                    f"{self._wrap(e.right, p + 1)}"), p
-        if isinstance(e, Logic):
-            # nested and/or always get parentheses (C compilers warn about mixing them)
-            p = PREC[e.op]
-            return self.logic(e.op, [self._wrap(o, PREC["cmp"]) for o in e.operands]), p
-        if isinstance(e, Select):
-            return self.select(self._wrap(e.cond, PREC["select"] + 1),
-                               self._wrap(e.if_true, PREC["select"] + 1),
-                               self._wrap(e.if_false, PREC["select"] + 1)), PREC["atom"]
-        if isinstance(e, Call):
-            return self.call(e.func, [self._expr(a)[0] for a in e.args]), PREC["atom"]
-        raise TypeError(f"no printer for {type(e).__name__}")
-
-    # ------------------------------------------------------------ statements
     def assign(self, target: str, value: str) -> str:
         return f"{target} = {value}{self.statement_end}"
 
@@ -168,47 +141,145 @@ class Printer:
     def loop_close(self) -> str:
         return "}"
 
+    def if_lines(self, cond: str) -> tuple:
+        """(opening, else, closing) lines of an if statement."""
+        return f"if ({cond}) {{", "} else {", "}"
+
+    # ------------------------------------------------------------ expressions by kind
+    def expr(self, e: ir.Expr, arrays: dict | None = None) -> str:
+        if arrays is not None:
+            self._arrays = arrays
+        return self._expr(e)[0]
+
+    def _expr(self, e) -> tuple:
+        method = getattr(self, "print_" + type(e).__name__, None)
+        if method is None or not isinstance(e, ir.Expr):
+            raise TypeError(f"{type(self).__name__} cannot print {type(e).__name__}")
+        return method(e)
+
+    def _wrap(self, e, prec, right=False):
+        text, p = self._expr(e)
+        if p < prec or (right and p == prec):
+            return f"({text})"
+        return text
+
+    def print_Const(self, e):
+        text = self.literal(e.value)
+        return text, PREC["neg"] if text.startswith("-") else PREC["atom"]
+
+    def print_Var(self, e):
+        return self.var(e.name), PREC["atom"]
+
+    def print_ArgRef(self, e):
+        return self.arg(self._arrays.get(e.array), e), PREC["atom"]
+
+    def print_BinOp(self, e):
+        p = PREC[e.op]
+        return self.binop(e.op, self._wrap(e.left, p), self._wrap(e.right, p, True)), p
+
+    def print_Neg(self, e):
+        return self.negate(self._wrap(e.operand, PREC["atom"])), PREC["neg"]
+
+    def print_Compare(self, e):
+        p = PREC["cmp"]
+        return (f"{self._wrap(e.left, p + 1)} {self.comparison[e.op]} "
+                f"{self._wrap(e.right, p + 1)}"), p
+
+    def print_Logic(self, e):
+        # nested and/or always get parentheses (C compilers warn about mixing them)
+        return self.logic(e.op, [self._wrap(o, PREC["cmp"]) for o in e.operands]), PREC[e.op]
+
+    def print_Select(self, e):
+        if self.lowers_selects:
+            raise TypeError(f"{type(self).__name__}: a Select must be lowered before printing")
+        return self.select(self._wrap(e.cond, PREC["select"] + 1),
+                           self._wrap(e.if_true, PREC["select"] + 1),
+                           self._wrap(e.if_false, PREC["select"] + 1)), PREC["atom"]
+
+    def print_Call(self, e):
+        return self.call(e.func, [self._expr(a)[0] for a in e.args]), PREC["atom"]
+
+    # ------------------------------------------------------------ statements by kind
     def target(self, t) -> str:
         return self.var(t.name) if isinstance(t, Var) else self.arg(self._arrays.get(t.array), t)
 
-    def statements(self, body: list, arrays: dict, level: int = 1, depth: int = 0) -> list:
+    def statements(self, body: list, level: int) -> list:
         lines = []
-        pad = self.indent * level
         for s in body:
-            if isinstance(s, Assign):
-                value = self.expr(s.expr, arrays)
-                lines.append(pad + self.assign(self.target(s.target), value))
-            else:
-                lines.append(pad + self.loop_open(self.expr(s.count, arrays), depth))
-                lines += self.statements(s.body, arrays, level + 1, depth + 1)
-                if self.loop_close():
-                    lines.append(pad + self.loop_close())
+            method = getattr(self, "print_" + type(s).__name__, None)
+            if method is None or not isinstance(s, ir.Stmt):
+                raise TypeError(f"{type(self).__name__} cannot print {type(s).__name__}")
+            lines += self.prologue(s, level) + method(s, level)
         return lines
 
+    def nested(self, body: list, level: int, loop: bool = False) -> list:
+        """The lines of a nested body (one loop deeper when it is a loop's)."""
+        self._depth += loop
+        try:
+            return self.statements(body, level + 1)
+        finally:
+            self._depth -= loop
+
+    def print_Assign(self, s, level):
+        return [self.indent * level + self.assign(self.target(s.target), self.expr(s.expr))]
+
+    def count(self, count: ir.Expr) -> str:
+        """A loop count as printed in the loop's header."""
+        return self.expr(count)
+
+    def prologue(self, s, level) -> list:
+        """Lines printed before a statement (declarations a language places there)."""
+        return []
+
+    def print_Loop(self, s, level):
+        pad = self.indent * level
+        lines = [pad + self.loop_open(self.count(s.count), self._depth)]
+        lines += self.nested(s.body, level, loop=True)
+        return lines + ([pad + self.loop_close()] if self.loop_close() else [])
+
+    def print_If(self, s, level):
+        pad = self.indent * level
+        opening, otherwise, closing = self.if_lines(self.expr(s.cond))
+        lines = [pad + opening] + self.nested(s.then, level)
+        if s.otherwise:
+            lines += [pad + otherwise] + self.nested(s.otherwise, level)
+        return lines + ([pad + closing] if closing else [])
+
+    # ------------------------------------------------------------ bodies
+    def lowered(self, body: list, taken=()) -> list:
+        """The body as this language prints it: selects lowered where it has no conditional
+        expression (the new variables are added to self.temporaries)."""
+        if not self.lowers_selects:
+            return body
+        taken = set(taken) | set(ir.locals_of(body)) | set(self.temporaries)
+        lowering = ir.SelectLowering(names(self.temporary_prefix, taken), self.lowers_minmax)
+        out = lowering.body(body)
+        self.temporaries += lowering.temporaries
+        return out
+
+    def lines(self, body: list, arrays: list, level: int = 1, taken=()) -> list:
+        """The printed lines of a kernel's or function's body (arrays: the kernel's)."""
+        self._arrays = {a.name: a for a in arrays}
+        self._depth = 0
+        return self.statements(self.lowered(body, list(taken) + list(self._arrays)), level)
+
     def body(self, body: list, arrays: list, level: int = 1) -> str:
-        return "\n".join(self.statements(body, {a.name: a for a in arrays}, level))
+        return "\n".join(self.lines(body, arrays, level))
+
+    def function_lines(self, f: ir.Function, result: str, level: int = 1) -> list:
+        """A function's body with its result assigned to the variable ``result`` (for the
+        languages that return a named variable or lower selects)."""
+        return self.lines(f.body + [ir.Assign(Var(result), f.result)], [], level,
+                          list(f.params) + [result])
 
     def natives_used(self) -> set:
         """Native functions called anywhere in the module (helpers are emitted only if used)."""
-        used, seen = set(), set()
         roots = [r for k in self.module.kernels for r in ir.walk_body(k.body)]
         roots += [r for f in self.module.functions for r in list(ir.walk_body(f.body)) + [f.result]]
-        for r in roots:
-            for n in ir.walk_expr(r, seen):
-                if isinstance(n, Call) and n.func in ir.NATIVE:
-                    used.add(n.func)
-        return used
+        return ir.natives_in(roots)
 
     def arrays_read(self, k: ir.Kernel) -> set:
-        seen, names = set(), set()
-        for r in ir.walk_body(k.body):
-            for n in ir.walk_expr(r, seen):
-                if isinstance(n, ArgRef):
-                    names.add(n.array)
-        return names
-
-    def loop_depth(self, body: list) -> int:
-        return max([1 + self.loop_depth(s.body) for s in body if isinstance(s, Loop)] or [0])
+        return ir.arrays_read(k.body)
 
 
 # ------------------------------------------------------------------ templates and targets
@@ -227,11 +298,10 @@ def header_lines(module: ir.Module, target: str) -> list:
     return [f"Generated by eom6dof (python build.py generate --target {target}); do not edit.",
             f"EOM 6DOF Simple Variable Mass ECEF Quaternion, {mode}.",
             values + json.dumps(module.config, sort_keys=True),
-            CAVEATS.get(target, CAVEATS["hdl"])]
+            ARITHMETIC_CAVEATS[target]]
 
 
 def wrap_comment(lines: list, prefix: str, width: int = 100) -> list:
-    import textwrap
     out = []
     for line in lines:
         out += textwrap.wrap(line, width - len(prefix), break_long_words=False,

@@ -13,6 +13,7 @@ from __future__ import annotations
 from generators import ir
 from generators.ir import Assign, Loop, Var
 from generators.targets.c import CPrinter
+from generators.targets.scopes import placements
 
 
 class LanesPrinter(CPrinter):
@@ -42,56 +43,30 @@ class LanesPrinter(CPrinter):
 
 
 def _runs(body: list) -> list:
-    """The body split into straight-line runs of assignments and loops, in order."""
+    """The body split into straight-line runs of assignments and single compound statements."""
     out, run = [], []
     for s in body:
         if isinstance(s, Assign):
             run.append(s)
-        else:
-            if run:
-                out.append(run)
-                run = []
-            out.append(s)
+            continue
+        if not isinstance(s, Loop):
+            raise TypeError(f"the lanes printer runs assignments and loops, not "
+                            f"{type(s).__name__}")
+        if run:
+            out.append(run)
+            run = []
+        out.append(s)
     if run:
         out.append(run)
     return out
 
 
-def shared_locals(body: list) -> set:
-    """Locals used in more than one straight-line run (or read before assigned in a run)."""
-    home: dict = {}
-    shared: set = set()
-
-    def visit(block):
-        for part in _runs(block):
-            if isinstance(part, Loop):
-                for n in _reads(part.count):
-                    shared.add(n)
-                visit(part.body)
-                continue
-            key = id(part)
-            assigned = set()
-            for s in part:
-                for n in _reads(s.expr):
-                    if n not in assigned or home.get(n, key) != key:
-                        shared.add(n)
-                if isinstance(s.target, Var):
-                    name = s.target.name
-                    if home.setdefault(name, key) != key:
-                        shared.add(name)
-                    assigned.add(name)
-    visit(body)
-    return shared
-
-
-def _reads(e) -> set:
-    return {n.name for n in ir.walk_expr(e) if isinstance(n, Var)}
-
-
 def render(module: ir.Module) -> tuple:
     """(C source of eom_update_lanes, number of scratch slots per body)."""
-    k = next(k for k in module.kernels if k.name == "update")
-    shared = sorted(shared_locals(k.body))
+    k = module.kernel("update")
+    # a local of one straight-line run stays a scalar of the lane loop; any other lives in
+    # scratch, one slot per body
+    shared = sorted(place.name for place in placements(k.body).values() if not place.one_run)
     p = LanesPrinter(module, set(shared))
     arrays = {a.name: a for a in k.arrays}
     p._arrays = arrays

@@ -6,7 +6,6 @@ import subprocess
 from pathlib import Path
 
 from generators import ir
-from generators.ir import Loop
 from generators.targets.scopes import DeclaringPrinter, render_folded
 
 TEMPLATES = Path(__file__).parent / "templates"
@@ -20,18 +19,9 @@ class CppPrinter(DeclaringPrinter):
     def declaration(self, name, mutable):
         return f"{'' if mutable else 'const '}double {name}"
 
-    def statements(self, body, arrays, level=1, depth=0):
-        lines, pad = [], self.indent * level
-        for s in body:
-            if isinstance(s, Loop):
-                i = f"i{depth}"
-                count = self.loop_count(s.count)
-                lines.append(f"{pad}for (long {i} = 0; {i} < {count}; ++{i}) {{")
-                lines += self.statements(s.body, arrays, level + 1, depth + 1)
-                lines.append(pad + "}")
-            else:
-                lines += super().statements([s], arrays, level, depth)
-        return lines
+    def loop_open(self, count, depth):
+        i = f"i{depth}"
+        return f"for (long {i} = 0; {i} < {count}; ++{i}) {{"
 
     def signature(self, k: ir.Kernel, scope: str = "") -> str:
         read = self.arrays_read(k)

@@ -7,8 +7,9 @@ import subprocess
 from pathlib import Path
 
 from generators import ir
-from generators.ir import Assign, Var
+from generators.ir import Var
 from generators.targets.printer import Printer, environment, header_lines, wrap_comment
+from generators.targets.scopes import placements
 
 TEMPLATES = Path(__file__).parent / "templates"
 PACKAGE = "eom6dof"
@@ -48,75 +49,32 @@ class JavaPrinter(Printer):
 
     # ------------------------------------------------------------ declarations
     def kernel_body(self, k: ir.Kernel) -> str:
-        self._declare = _declarations(k.body)
+        self._placements(placements(k.body))
         return self.body(k.body, k.arrays, 2)
 
     def function_body(self, f: ir.Function) -> str:
-        self._declare = _declarations(f.body + [Assign(Var(" result"), f.result)], f.params)
+        self._placements(placements(f.body, f.result))
         return self.body(f.body, [], 2)
 
-    def statements(self, body, arrays, level=1, depth=0):
-        lines, pad = [], self.indent * level
-        for s in body:
-            for name in self._declare["before"].get(id(s), ()):
-                # first assigned inside a loop but read after it: Java wants a definite value
-                lines.append(pad + f"double {self.var(name)} = 0.0;")
-            if isinstance(s, Assign):
-                line = self.assign(self.target(s.target), self.expr(s.expr, arrays))
-                inline = isinstance(s.target, Var) and id(s) in self._declare["inline"]
-                lines.append(pad + ("double " if inline else "") + line)
-            else:
-                lines.append(pad + self.loop_open(self.expr(s.count, arrays), depth))
-                lines += self.statements(s.body, arrays, level + 1, depth + 1)
-                lines.append(pad + self.loop_close())
-        return lines
+    def _placements(self, places: dict):
+        """Each local is declared at its first assignment where every use follows it in the
+        same block (the usual Java style), else as a 0.0-initialised local before the
+        statement of the innermost block holding every use that first touches it (Java wants
+        a definite value)."""
+        self._inline = {p.first_id for p in places.values() if p.inline}
+        self._before: dict = {}
+        for p in places.values():
+            if not p.inline:
+                self._before.setdefault(p.first_id, []).append(p.name)
 
+    def prologue(self, s, level):
+        return [f"{self.indent * level}double {self.var(n)} = 0.0;"
+                for n in sorted(self._before.get(id(s), ()))]
 
-def _declarations(body: list, params=()) -> dict:
-    """Where each local is declared: at its first assignment when every use lies in the same
-    block after it (the usual Java style), else as a 0.0-initialised local before the
-    statement of the enclosing block that first touches it."""
-    uses: dict = {}  # name -> list of (path, order, statement id, top statement ids, is_assign)
-    order = [0]
-
-    def visit(b, path, tops):
-        for s in b:
-            here = tops + (id(s),)
-            if isinstance(s, Assign):
-                for n in _vars(s.expr):
-                    uses.setdefault(n, []).append((path, order[0], here, False))
-                order[0] += 1
-                if isinstance(s.target, Var):
-                    uses.setdefault(s.target.name, []).append((path, order[0], here, True))
-                order[0] += 1
-            else:
-                for n in _vars(s.count):
-                    uses.setdefault(n, []).append((path, order[0], here, False))
-                order[0] += 1
-                visit(s.body, path + (id(s),), here)
-
-    visit(body, (), ())
-    inline, before = set(), {}
-    for name, occ in uses.items():
-        if name in params or name == " result":
-            continue
-        paths = [p for p, *_ in occ]
-        scope = paths[0]
-        for p in paths[1:]:
-            k = 0
-            while k < min(len(scope), len(p)) and scope[k] == p[k]:
-                k += 1
-            scope = scope[:k]
-        first = min(occ, key=lambda o: o[1])
-        if first[3] and first[0] == scope:
-            inline.add(first[2][-1])
-        else:
-            before.setdefault(first[2][len(scope)], []).append(name)
-    return {"inline": inline, "before": before}
-
-
-def _vars(e) -> list:
-    return sorted({n.name for n in ir.walk_expr(e) if isinstance(n, Var)})
+    def print_Assign(self, s, level):
+        line = self.assign(self.target(s.target), self.expr(s.expr))
+        inline = isinstance(s.target, Var) and id(s) in self._inline
+        return [self.indent * level + ("double " if inline else "") + line]
 
 
 def render(module: ir.Module) -> dict:
@@ -137,6 +95,4 @@ def harness(folder: Path) -> list:
     sources = [str(folder / PACKAGE / f"{n}.java") for n in ("Block", "Harness")]
     subprocess.run(JAVAC + ["-d", str(classes), *sources], check=True, capture_output=True,
                    text=True)
-    # HotSpot leaves methods over 8000 bytecode bytes to the interpreter by default; the update
-    # kernel (four inlined derivative evaluations per substep) is one of them.
     return ["java", "-cp", str(classes), f"{PACKAGE}.Harness"]

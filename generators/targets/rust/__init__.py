@@ -6,7 +6,7 @@ import subprocess
 from pathlib import Path
 
 from generators import ir
-from generators.ir import Loop, Select, Var
+from generators.ir import Select, Var
 from generators.targets.printer import PREC
 from generators.targets.scopes import DeclaringPrinter, render_folded
 
@@ -50,12 +50,10 @@ class RustPrinter(DeclaringPrinter):
     def scalar_name(self, array: ir.Array) -> str:
         return array.name.lower()  # Rust locals are snake case (the sample length T is t)
 
-    def _expr(self, e):
-        if isinstance(e, Select):
-            # braces delimit the branches, so they need no parentheses; as an operand the
-            # whole if-expression is parenthesised (it has the lowest precedence)
-            return self.if_else(e), PREC["select"]
-        return super()._expr(e)
+    def print_Select(self, e):
+        # braces delimit the branches, so they need no parentheses; as an operand the whole
+        # if-expression is parenthesised (it has the lowest precedence)
+        return self.if_else(e), PREC["select"]
 
     def if_else(self, e: Select) -> str:
         text = f"if {self._expr(e.cond)[0]} {{ {self._expr(e.if_true)[0]} }} else "
@@ -63,26 +61,17 @@ class RustPrinter(DeclaringPrinter):
             return text + self.if_else(e.if_false)
         return text + f"{{ {self._expr(e.if_false)[0]} }}"
 
-    def statements(self, body, arrays, level=1, depth=0):
-        lines, pad = [], self.indent * level
-        for s in body:
-            if isinstance(s, Loop):
-                lines.append(f"{pad}for _ in 0..{self.loop_count(s.count)} {{")
-                lines += self.statements(s.body, arrays, level + 1, depth + 1)
-                lines.append(pad + "}")
-            elif self._compound(s):
-                # a = a + x as a += x (clippy's assign_op_pattern; the same operation)
-                rhs = self.expr(s.expr.right, arrays)
-                lines.append(f"{pad}{self.var(s.target.name)} {s.expr.op}= {rhs};")
-            else:
-                lines += super().statements([s], arrays, level, depth)
-        return lines
+    def loop_open(self, count, depth):
+        return f"for _ in 0..{count} {{"
 
-    def _compound(self, s) -> bool:
+    def print_Assign(self, s, level):
         e = s.expr
-        return (isinstance(s.target, Var) and s.target.name in self._declared
-                and isinstance(e, ir.BinOp) and isinstance(e.left, Var)
-                and e.left.name == s.target.name)
+        if (id(s) not in self._declare and isinstance(s.target, Var) and isinstance(e, ir.BinOp)
+                and isinstance(e.left, Var) and e.left.name == s.target.name):
+            # a = a + x as a += x (clippy's assign_op_pattern; the same operation)
+            return [f"{self.indent * level}{self.var(s.target.name)} {e.op}= "
+                    f"{self.expr(e.right)};"]
+        return super().print_Assign(s, level)
 
     def parameters(self, k: ir.Kernel) -> str:
         read = self.arrays_read(k)

@@ -12,13 +12,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from generators import ir
-from generators.ir import ArgRef, Assign, Const, Neg, Select, Var
+from generators.ir import ArgRef
 from generators.model.variables import INPUTS, MODEL_IDENTIFIER, OUTPUTS, STATE_SCALARS
 from generators.targets.printer import RESERVED, Printer, environment, header_lines
 
 TEMPLATES = Path(__file__).parent / "templates"
 BLOCK = MODEL_IDENTIFIER
 SAMPLE_LENGTH = "T_sample"  # the kernels' T; a bare T is the TIME literal prefix in some lexers
+RESULT = " result"  # the variable a FUNCTION's result is assigned to: printed as its name
 
 # Keywords and standard function/type names of IEC 61131-3 that a local must not take.
 ST_RESERVED = RESERVED | frozenset("""
@@ -122,12 +123,12 @@ class STPrinter(Printer):
     logic_ops = {"and": "AND", "or": "OR", "not": "NOT"}
     natives = {"sqrt": "SQRT", "abs": "ABS", "min": "EOM_MIN", "max": "EOM_MAX"}
     statement_end = ";"
+    lowers_selects = True
     elements = {"u": _port_elements(INPUTS), "y": _port_elements(OUTPUTS)}
 
     def __init__(self, module):
         super().__init__(module)
         self.scope = Scope(())
-        self.temporaries: list = []
         self.counters: list = []
 
     # ------------------------------------------------------------ names
@@ -157,66 +158,28 @@ class STPrinter(Printer):
             return f"NOT ({args[0]})"
         return super().logic(op, args)
 
-    def _expr(self, e) -> tuple:
-        if isinstance(e, Select):
-            raise TypeError("Select must be lowered to IF before printing Structured Text")
-        text, prec = super()._expr(e)
-        if isinstance(e, Neg) or (isinstance(e, Const) and text.startswith("-")):
-            return text, 0  # a negation is parenthesised wherever it is an operand
-        return text, prec
+    # a negation is parenthesised wherever it is an operand
+    def print_Neg(self, e):
+        return super().print_Neg(e)[0], 0
 
-    # ------------------------------------------------------------ selects -> IF
-    def hoist(self, e: ir.Expr, lines: list, level: int) -> ir.Expr:
-        """e with every Select replaced by a temporary that IF statements (appended to lines)
-        compute, each branch evaluated only when chosen."""
-        if isinstance(e, Select):
-            t = Var(self.scope.fresh("choice"))
-            self.temporaries.append(t.name)
-            self.choose(t, e, lines, level)
-            return t
-        kids = ir.children(e)
-        new = [self.hoist(k, lines, level) for k in kids]
-        return e if all(a is b for a, b in zip(kids, new)) else ir.rebuild(e, new)
-
-    def choose(self, target, e: ir.Expr, lines: list, level: int):
-        """target := e, where a Select in e becomes IF ... ELSE ... END_IF."""
-        pad = self.indent * level
-        if not isinstance(e, Select):
-            value = self.expr(self.hoist(e, lines, level), self._arrays)
-            lines.append(pad + self.assign(self.target(target), value))
-            return
-        cond = self.expr(self.hoist(e.cond, lines, level), self._arrays)
-        lines.append(f"{pad}IF {cond} THEN")
-        self.choose(target, e.if_true, lines, level + 1)
-        lines.append(f"{pad}ELSE")
-        self.choose(target, e.if_false, lines, level + 1)
-        lines.append(f"{pad}END_IF;")
-
-    def target(self, t) -> str:
-        if isinstance(t, str):
-            return t
-        return self.var(t.name) if isinstance(t, Var) else self.arg(self._arrays.get(t.array), t)
+    def print_Const(self, e):
+        text, prec = super().print_Const(e)
+        return text, 0 if text.startswith("-") else prec
 
     # ------------------------------------------------------------ statements
     def assign(self, target: str, value: str) -> str:
         return f"{target} := {value};"
 
-    def statements(self, body: list, arrays: dict, level: int = 1, depth: int = 0) -> list:
-        self._arrays = arrays
-        lines = []
-        pad = self.indent * level
-        for s in body:
-            if isinstance(s, Assign):
-                self.choose(s.target, s.expr, lines, level)
-                continue
-            count = self.expr(self.hoist(s.count, lines, level), arrays)
-            while len(self.counters) <= depth:
-                self.counters.append(self.scope.fresh(f"pass{len(self.counters) + 1}"))
-            lines.append(f"{pad}FOR {self.counters[depth]} := 1 TO LREAL_TO_DINT({count}) DO")
-            lines += self.statements(s.body, arrays, level + 1, depth + 1)
-            self._arrays = arrays
-            lines.append(f"{pad}END_FOR;")
-        return lines
+    def if_lines(self, cond):
+        return f"IF {cond} THEN", "ELSE", "END_IF;"
+
+    def loop_open(self, count, depth):
+        while len(self.counters) <= depth:
+            self.counters.append(self.scope.fresh(f"pass{len(self.counters) + 1}"))
+        return f"FOR {self.counters[depth]} := 1 TO LREAL_TO_DINT({count}) DO"
+
+    def loop_close(self):
+        return "END_FOR;"
 
     def start_pou(self, taken):
         self.scope = Scope(taken)
@@ -251,8 +214,8 @@ class STPrinter(Printer):
         name = self.function_name(f.name)
         self.start_pou(self.pou_names())
         params = [Declaration(self.var(a), "LREAL") for a in f.params]
-        lines = self.statements(f.body, {}, 0)
-        self.choose(name, f.result, lines, 0)
+        self.scope.names[RESULT] = name  # a FUNCTION returns by assigning its own name
+        lines = self.function_lines(f, RESULT, 0)
         return Pou(name, "FUNCTION", f.doc, [("VAR_INPUT", params), ("VAR", self.locals(f.locals))],
                    lines, "LREAL")
 
@@ -269,10 +232,10 @@ class STPrinter(Printer):
         interface = inputs + _port_declarations(OUTPUTS) + state
         self.start_pou(self.pou_names() + [d.name for d in interface] + ["x_next"])
         lines = ["IF RESET OR NOT initialized THEN"]
-        lines += self.statements(init.body, {a.name: a for a in init.arrays}, 1)
+        lines += self.lines(init.body, init.arrays, 1)
         lines += ["    initialized := TRUE;", "END_IF;"]
-        lines += self.statements(outputs.body, {a.name: a for a in outputs.arrays}, 0)
-        lines += self.statements(update.body, {a.name: a for a in update.arrays}, 0)
+        lines += self.lines(outputs.body, outputs.arrays, 0)
+        lines += self.lines(update.body, update.arrays, 0)
         lines += [f"x[{i}] := x_next[{i}];" for i in range(len(STATE_SCALARS))]
         names = list(dict.fromkeys(outputs.locals + update.locals))
         temps = [Declaration("x_next", "LREAL", ((0, len(STATE_SCALARS) - 1),),

@@ -48,7 +48,7 @@ class VerilogPrinter(Printer):
 
     # ------------------------------------------------------------ what the template needs
     def kernel(self, name: str) -> ir.Kernel:
-        return next(k for k in self.module.kernels if k.name == name)
+        return self.module.kernel(name)
 
     def initial_state(self) -> list:
         """The folded initialize kernel: the literal of each state element."""
@@ -63,7 +63,7 @@ class VerilogPrinter(Printer):
         return [self.var(n) for n in names]
 
     def loop_vars(self, body: list) -> list:
-        return [f"i{d}" for d in range(self.loop_depth(body))]
+        return [f"i{d}" for d in range(ir.loop_depth(body))]
 
     def check_names(self):
         arrays = [f"{a}_{i}" for a, n in (("x", 15), ("u", 7), ("y", 55), ("x_next", 15))

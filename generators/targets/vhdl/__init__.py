@@ -16,11 +16,9 @@ inlined into the one clocked process, their array elements printed as variables 
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
 from pathlib import Path
 
 from generators import ir
-from generators.ir import Assign, Loop, Select, Var
 from generators.targets.printer import PREC, Printer, environment
 from generators.targets import hdl_ports as interface
 
@@ -28,50 +26,11 @@ TEMPLATES = Path(__file__).parent / "templates"
 IDENTIFIER = re.compile(r"^[A-Za-z](_?[A-Za-z0-9])*$")
 
 
-@dataclass
-class Branch:
-    """``if cond then ... else ... end if`` (only the printer's lowering of Select makes these)."""
-    cond: ir.Expr
-    then: list
-    otherwise: list
-
-
-class SelectLowering:
-    """Rewrite a body so that every Select is an if/else assigning a fresh variable."""
-
-    def __init__(self, prefix: str):
-        self.prefix, self.temps = prefix, []
-
-    def body(self, body: list) -> list:
-        out = []
-        for s in body:
-            if isinstance(s, Assign):
-                e = self.expr(s.expr, out)
-                out.append(Assign(s.target, e))
-            else:
-                count = self.expr(s.count, out)
-                out.append(Loop(count, self.body(s.body)))
-        return out
-
-    def expr(self, e: ir.Expr, out: list) -> ir.Expr:
-        if isinstance(e, Select):
-            cond = self.expr(e.cond, out)
-            temp = Var(f"{self.prefix}{len(self.temps) + 1}")
-            self.temps.append(temp.name)
-            then, otherwise = [], []
-            then.append(Assign(temp, self.expr(e.if_true, then)))
-            otherwise.append(Assign(temp, self.expr(e.if_false, otherwise)))
-            out.append(Branch(cond, then, otherwise))
-            return temp
-        kids = ir.children(e)
-        new = [self.expr(k, out) for k in kids]
-        return e if all(a is b for a, b in zip(kids, new)) else ir.rebuild(e, new)
-
-
 class VhdlPrinter(Printer):
     comparison = {"<": "<", "<=": "<=", ">": ">", ">=": ">=", "==": "=", "!=": "/="}
     logic_ops = {"and": "and", "or": "or", "not": "not "}
     natives = {"sqrt": "eom_sqrt", "abs": "abs", "min": "eom_min", "max": "eom_max"}
+    lowers_selects = True
 
     def var(self, name: str) -> str:
         name = super().var(name)
@@ -111,42 +70,33 @@ class VhdlPrinter(Printer):
     def loop_close(self):
         return "end loop;"
 
-    def statements(self, body, arrays, level=1, depth=0):
-        lines, pad = [], self.indent * level
-        for s in body:
-            if isinstance(s, Branch):
-                lines.append(f"{pad}if {self.expr(s.cond, arrays)} then")
-                lines += self.statements(s.then, arrays, level + 1, depth)
-                lines.append(f"{pad}else")
-                lines += self.statements(s.otherwise, arrays, level + 1, depth)
-                lines.append(f"{pad}end if;")
-            else:
-                lines += super().statements([s], arrays, level, depth)
-        return lines
+    def if_lines(self, cond):
+        return f"if {cond} then", "else", "end if;"
 
     # ------------------------------------------------------------ what the template needs
     def kernel(self, name: str) -> ir.Kernel:
-        return next(k for k in self.module.kernels if k.name == name)
+        return self.module.kernel(name)
 
     def initial_state(self) -> list:
         return [self.literal(s.expr.value) for s in self.kernel("initialize").body]
 
     def function(self, f: ir.Function) -> dict:
         """Lowered body, result and variables of a Function."""
-        lower = SelectLowering("choice")
-        body = lower.body(f.body)
-        result = lower.expr(f.result, body)
-        names = [self.var(n) for n in f.locals + lower.temps]
+        self.temporaries = []
+        result = "result"
+        body = "\n".join(self.function_lines(f, result, 2))
+        names = [self.var(n) for n in f.locals + self.temporaries + [result]]
         interface.check_unique(names + list(f.params) + [self.function_name(f.name)])
-        return dict(body=self.body(body, [], 2), result=self.expr(result), variables=names)
+        return dict(body=body, result=result, variables=names)
 
     def sample(self) -> dict:
         """The lowered outputs and update kernels and every variable of the clocked process."""
-        lower = SelectLowering("choice")
+        self.temporaries = []
         outputs, update = self.kernel("outputs"), self.kernel("update")
-        out_body, up_body = lower.body(outputs.body), lower.body(update.body)
+        out_body = self.body(outputs.body, outputs.arrays, 4)
+        up_body = self.body(update.body, update.arrays, 4)
         names = []
-        for n in outputs.locals + update.locals + lower.temps:
+        for n in outputs.locals + update.locals + self.temporaries:
             if self.var(n) not in names:
                 names.append(self.var(n))
         arrays = [f"{a}_{i}" for a, n in (("x", 15), ("u", 7), ("y", 55), ("x_next", 15))
@@ -154,8 +104,7 @@ class VhdlPrinter(Printer):
         ports = [p.name for p in interface.INPUT_PORTS + interface.OUTPUT_PORTS]
         interface.check_unique(arrays + names + ports
                                + ["clk", "rst", "start", "done", "T_SAMPLE", "sample"])
-        return dict(outputs=self.body(out_body, outputs.arrays, 4),
-                    integrate=self.body(up_body, update.arrays, 4), variables=names)
+        return dict(outputs=out_body, integrate=up_body, variables=names)
 
 
 LAYOUT = ("Each port of n > 1 elements is a q16_16_vector(0 to n-1) (package eom_core_pkg, in "
