@@ -148,6 +148,20 @@ def _c_string(s: str) -> str:
     return json.dumps(s)  # a C string literal for ASCII text
 
 
+def configuration_id(config: dict) -> str:
+    """The identity of a build's configuration (units and the start values of the record), as
+    written into serialized FMU states: a state of another configuration is refused."""
+    flat = table.flatten_config(config)
+    text = json.dumps([config["units"], [(n, repr(float(flat[n])))
+                                         for n in table.PARAMETER_SCALARS]])
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _names(kind: str, names) -> list:
+    return [f"static const char *const fmu_{kind}_names[EOM_N_{kind.upper()}S] = {{",
+            *(f"    {_c_string(n)}," for n in names), "};"]
+
+
 def _config_header(config: dict) -> str:
     """eom_fmu_config.h: what the glue knows about the interface, from the variable table."""
     refs = table.value_references()
@@ -166,6 +180,8 @@ def _config_header(config: dict) -> str:
         "#ifndef EOM_FMU_CONFIG_H", "#define EOM_FMU_CONFIG_H", "",
         f"#define FMU_MODEL_IDENTIFIER {_c_string(table.MODEL_IDENTIFIER)}",
         f"#define FMU_GUID {_c_string(table.interface_guid())}",
+        "/* units and parameter start values of this build: serialized states carry it */",
+        f"#define FMU_CONFIGURATION_ID {_c_string(configuration_id(config))}",
         f"#define FMU_VR_FIRST_INPUT {first['INPUT']}",
         f"#define FMU_VR_FIRST_OUTPUT {first['OUTPUT']}",
         f"#define FMU_VR_FIRST_PARAMETER {first['PARAMETER']}",
@@ -186,6 +202,9 @@ def _config_header(config: dict) -> str:
         "/* 1: an Integer parameter (set and got with fmi2SetInteger/fmi2GetInteger) */",
         "static const int fmu_parameter_is_integer[EOM_N_PARAMETERS] = {",
         "    " + ", ".join("1" if n in integer else "0" for n in record), "};",
+        "", "/* names of the inputs, outputs and states, for the messages */",
+        *_names("input", table.INPUT_SCALARS), *_names("output", table.OUTPUT_SCALARS),
+        *_names("state", table.STATE_SCALARS),
         "", f"#define FMU_N_LOG_CATEGORIES {len(LOG_CATEGORIES)}",
         *(f"#define FMU_LOG_{n[len('log'):].upper()} {i}"
           for i, (n, _) in enumerate(LOG_CATEGORIES)),
