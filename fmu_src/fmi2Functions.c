@@ -8,9 +8,10 @@
  * from the importer. One instance struct, no globals, no mutable static data; every allocation
  * goes through the importer's allocateMemory/freeMemory callbacks.
  *
- * A refused call (illegal call sequence, unknown or read-only value reference) changes nothing.
- * A failed fmi2ExitInitializationMode or fmi2DoStep leaves the instance in the error state with
- * its previous state kept: fmi2SetFMUstate or fmi2Reset leaves it again.
+ * A refused call (illegal call sequence, unknown or read-only value reference, a non-finite output
+ * asked for) changes nothing. A failed
+ * fmi2ExitInitializationMode or fmi2DoStep leaves the instance in the error state with its
+ * previous state kept: fmi2SetFMUstate or fmi2Reset leaves it again.
  */
 #include <float.h>
 #include <math.h>
@@ -121,6 +122,25 @@ static int finite_all(const double *v, size_t n)
     for (k = 0; k < n; ++k)
         if (!isfinite(v[k])) return 0;
     return 1;
+}
+
+/* Index of the first non-finite value of v, or -1. */
+static int first_non_finite(const double *v, int n)
+{
+    int k;
+    for (k = 0; k < n; ++k)
+        if (!isfinite(v[k])) return k;
+    return -1;
+}
+
+/* 1 when v[0..n) is all finite; otherwise 0 and "what (name = value)" in text. */
+static int all_finite(const double *v, int n, const char *const names[], const char *what,
+                      char *text, size_t size)
+{
+    int k = first_non_finite(v, n);
+    if (k < 0) return 1;
+    snprintf(text, size, "%s (%s = %.17g)", what, names[k], v[k]);
+    return 0;
 }
 
 static int in_range(fmi2ValueReference vr, unsigned first, unsigned n)
@@ -389,12 +409,20 @@ fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[], s
     model_state initial;
     const model_state *s;
     double y[EOM_N_OUTPUTS];
-    int have_outputs = 0;
+    char why[256];
+    int have_outputs = 0, k;
     size_t i;
     if (!allowed(c, "fmi2GetReal", READABLE)) return fmi2Error;
     s = &c->s;
+    /* first every reference and every output asked for: a refused call writes nothing. The
+       outputs are computed afresh from the state and the inputs as set now (direct
+       feedthrough); a non-finite one is refused, the state untouched. */
     for (i = 0; i < n; ++i) {
-        if (is_output(vr[i]) && !have_outputs) {
+        if (!(is_input(vr[i]) || is_output(vr[i]) || is_real_parameter(vr[i])
+              || vr[i] == FMU_VR_TIME))
+            return fail(c, "fmi2GetReal", "unknown value reference (not a Real variable)");
+        if (!is_output(vr[i])) continue;
+        if (!have_outputs) {
             if ((int)s->phase == INITIALIZATION_MODE) {
                 initial = c->s;
                 if (!initial_state(c, &initial, "fmi2GetReal")) return fmi2Error;
@@ -403,11 +431,19 @@ fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[], s
             current_outputs(s, y);
             have_outputs = 1;
         }
+        k = (int)(vr[i] - FMU_VR_FIRST_OUTPUT);
+        if (!isfinite(y[k])) {
+            snprintf(why, sizeof why, "the output %s = %.17g is not finite (from the state and "
+                     "the inputs as set now): nothing is returned, the state is kept",
+                     fmu_output_names[k], y[k]);
+            return fail(c, "fmi2GetReal", why);
+        }
+    }
+    for (i = 0; i < n; ++i) {
         if (is_input(vr[i])) value[i] = s->u[vr[i] - FMU_VR_FIRST_INPUT];
         else if (is_output(vr[i])) value[i] = y[vr[i] - FMU_VR_FIRST_OUTPUT];
         else if (is_real_parameter(vr[i])) value[i] = s->p[vr[i] - FMU_VR_FIRST_PARAMETER];
-        else if (vr[i] == FMU_VR_TIME) value[i] = s->time;
-        else return fail(c, "fmi2GetReal", "unknown value reference (not a Real variable)");
+        else value[i] = s->time;
     }
     return fmi2OK;
 }
@@ -703,12 +739,15 @@ fmi2Status fmi2CancelStep(fmi2Component component)
 /* One fmi2DoStep performs at most this many samples (sample_time > 0): a step must end. */
 #define MAX_SAMPLES_PER_STEP 1e7
 
-/* One sample Phi(x, u, T) on s; 0 (s untouched) when the result is not finite. */
-static int sample(model_state *s, double T)
+/* One sample Phi(x, u, T) on s; 0 (s untouched, the first non-finite value in why) when the
+   result is not finite. */
+static int sample(model_state *s, double T, char *why, size_t size)
 {
     double next[EOM_N_STATES];
     eom_update(s->p, s->d, s->x, s->u, T, next);
-    if (!finite_all(next, EOM_N_STATES)) return 0;
+    if (!all_finite(next, EOM_N_STATES, fmu_state_names, "the state after the step is not "
+                    "finite", why, size))
+        return 0;
     memcpy(s->x, next, sizeof next);
     return 1;
 }
@@ -720,7 +759,8 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
     const char *f = "fmi2DoStep";
     model_state s;
     double ts, end, tolerance;
-    char why[256];
+    double y[EOM_N_OUTPUTS];
+    char why[512];
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!allowed(c, f, STEP_COMPLETE)) return fmi2Error;
     s = c->s;
@@ -735,14 +775,15 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
                  "%.17g", tc, s.time);
         return fail(c, f, why);
     }
-    if (!finite_all(s.u, EOM_N_INPUTS)) {
+    if (!all_finite(s.u, EOM_N_INPUTS, fmu_input_names, "an input is not finite", why,
+                    sizeof why)) {
         c->s.phase = ERROR_STATE;
-        return fail(c, f, "an input is not finite (NaN or Inf): the step is refused, the state "
-                    "is kept");
+        strncat(why, ": the step is refused, the state is kept", sizeof why - strlen(why) - 1);
+        return fail(c, f, why);
     }
     end = tc + h;
     if (ts <= 0.0) {
-        if (h > 0.0 && !sample(&s, h)) goto non_finite;
+        if (h > 0.0 && !sample(&s, h, why, sizeof why)) goto refused;
     } else {
         /* every hit t_start + j Ts in [tc, tc + h); one within 1e-9 Ts of tc + h is the next
            step's; the inputs are those set at tc. A step must end: too many hits is refused. */
@@ -754,18 +795,26 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
         }
         while (hit_time(&s, s.next_hit) < end - 1e-9 * ts) {
             eom_outputs(s.p, s.d, s.x, s.u, s.held_outputs);
-            if (!sample(&s, ts)) goto non_finite;
+            if (!sample(&s, ts, why, sizeof why)) goto refused;
             s.next_hit += 1.0;
             s.holding = 1.0;
         }
+        if (!all_finite(s.held_outputs, EOM_N_OUTPUTS, fmu_output_names, "the held outputs "
+                        "after the step are not finite", why, sizeof why))
+            goto refused;
     }
+    /* what an importer reads next, g(x, u) with the inputs of the step, must be finite too */
+    eom_outputs(s.p, s.d, s.x, s.u, y);
+    if (!all_finite(y, EOM_N_OUTPUTS, fmu_output_names, "the outputs after the step are not "
+                    "finite", why, sizeof why))
+        goto refused;
     s.time = end;
     c->s = s;
     return fmi2OK;
-non_finite:
+refused:
     c->s.phase = ERROR_STATE;
-    return fail(c, f, "the state after the step is not finite: the step is refused, the state "
-                "is kept");
+    strncat(why, ": the step is refused, the state is kept", sizeof why - strlen(why) - 1);
+    return fail(c, f, why);
 }
 
 fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind kind, fmi2Status *value)
