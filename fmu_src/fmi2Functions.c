@@ -738,6 +738,9 @@ fmi2Status fmi2CancelStep(fmi2Component component)
 /* ---------------------------------------------------------------- stepping */
 /* One fmi2DoStep performs at most this many samples (sample_time > 0): a step must end. */
 #define MAX_SAMPLES_PER_STEP 1e7
+/* ... and at most this many RK4 substeps in all (samples x substeps): 2^31, about 10 minutes
+   at the cost per substep measured in docs/fmu.md ("The work of one step"). */
+#define MAX_SUBSTEPS_PER_STEP 2147483648.0
 
 /* One sample Phi(x, u, T) on s; 0 (s untouched, the first non-finite value in why) when the
    result is not finite. */
@@ -752,13 +755,27 @@ static int sample(model_state *s, double T, char *why, size_t size)
     return 1;
 }
 
+/* sample_time > 0: how many hits a step to end performs (those before end - 1e-9 Ts), -1 when
+   more than MAX_SAMPLES_PER_STEP. */
+static double hits_before(const model_state *s, double end)
+{
+    double ts = sample_time(s), limit = end - 1e-9 * ts, n;
+    if ((end - hit_time(s, s->next_hit)) / ts > MAX_SAMPLES_PER_STEP) return -1.0;
+    n = ceil((limit - hit_time(s, s->next_hit)) / ts);
+    if (!(n > 0.0)) n = 0.0;
+    /* the exact count of the loop in fmi2DoStep (the estimate may be off by rounding) */
+    while (n > 0.0 && !(hit_time(s, s->next_hit + n - 1.0) < limit)) n -= 1.0;
+    while (hit_time(s, s->next_hit + n) < limit) n += 1.0;
+    return n;
+}
+
 fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     instance *c = (instance *)component;
     const char *f = "fmi2DoStep";
     model_state s;
-    double ts, end, tolerance;
+    double ts, end, tolerance, samples, substeps, most;
     double y[EOM_N_OUTPUTS];
     char why[512];
     (void)noSetFMUStatePriorToCurrentPoint;
@@ -783,14 +800,27 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
     }
     end = tc + h;
     if (ts <= 0.0) {
+        /* one sample of substeps <= 10^6 (a parameter rule) substeps: within the work cap */
         if (h > 0.0 && !sample(&s, h, why, sizeof why)) goto refused;
     } else {
         /* every hit t_start + j Ts in [tc, tc + h); one within 1e-9 Ts of tc + h is the next
-           step's; the inputs are those set at tc. A step must end: too many hits is refused. */
-        if ((end - hit_time(&s, s.next_hit)) / ts > MAX_SAMPLES_PER_STEP) {
+           step's; the inputs are those set at tc. A step must end: too many hits, or too many
+           substeps in all, is refused and changes nothing. */
+        samples = hits_before(&s, end);
+        if (samples < 0.0) {
             snprintf(why, sizeof why, "communicationStepSize = %.17g holds more than %.0f "
                      "samples of sample_time = %.17g: the step is refused", h,
                      MAX_SAMPLES_PER_STEP, ts);
+            return fail(c, f, why);
+        }
+        substeps = s.p[FMU_P_SUBSTEPS];
+        if (samples * substeps > MAX_SUBSTEPS_PER_STEP) {
+            most = floor(MAX_SUBSTEPS_PER_STEP / substeps);
+            snprintf(why, sizeof why, "communicationStepSize = %.17g holds %.0f samples of "
+                     "sample_time = %.17g with substeps = %.0f each: %.0f RK4 substeps, more "
+                     "than the %.0f one step may do (about 10 minutes): the step is refused; "
+                     "split it into steps of at most %.0f samples (%.17g s)", h, samples, ts,
+                     substeps, samples * substeps, MAX_SUBSTEPS_PER_STEP, most, most * ts);
             return fail(c, f, why);
         }
         while (hit_time(&s, s.next_hit) < end - 1e-9 * ts) {

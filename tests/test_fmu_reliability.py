@@ -116,3 +116,43 @@ def test_get_real_recomputes_the_outputs_and_refuses_non_finite_ones(default):
     same(s.outputs(), good)  # the state is untouched, and the step goes on
     s.fmu.doStep(0.01, 0.01)
     s.free()
+
+
+# ---------------------------------------------------------------- 2. the work of one step
+CHILD = """
+import sys; sys.path.insert(0, {root!r})
+from pathlib import Path
+from fmpy.fmi1 import FMICallException
+from tests.test_fmu import Slave
+s = Slave(Path({folder!r})).start({{"substeps": 1000000, "sample_time": 1e-6}})
+try:
+    s.fmu.doStep(0.0, 10.0)
+    print("ACCEPTED")
+except FMICallException:
+    print(s.text())
+s.fmu.doStep(0.0, 2e-6)  # two samples of 10^6 substeps: within the cap, done
+print("SPLIT OK", s.fmu.getReal([{time}]))
+"""
+
+
+def test_one_step_of_too_many_substeps_is_refused_with_the_numbers(default):
+    code = CHILD.format(root=str(ROOT), folder=str(default), time=len(VR))
+    try:  # in a child: before the cap, this step runs for days
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             timeout=120, env=os.environ)
+    except subprocess.TimeoutExpired:
+        pytest.fail("one fmi2DoStep of 10^7 samples x 10^6 substeps ran for minutes")
+    out = run.stdout
+    assert run.returncode == 0, out + run.stderr
+    assert "ACCEPTED" not in out, out
+    for piece in ("10000000 samples", "substeps = 1000000", "10000000000000 RK4 substeps",
+                  "2147483648", "split", "at most 2147 samples"):
+        assert piece in out, (piece, out)
+    assert "SPLIT OK [2e-06]" in out, out
+
+
+def test_the_sample_cap_still_holds(default):
+    s = Slave(default).start({"substeps": 1, "sample_time": 1e-6})
+    assert "more than 10000000 samples" in s.refused("doStep", 0.0, 11.0)
+    s.fmu.doStep(0.0, 1e-5)  # the refusal changed nothing
+    s.free()
