@@ -9,12 +9,13 @@
  * goes through the importer's allocateMemory/freeMemory callbacks.
  *
  * A refused call (illegal call sequence, unknown or read-only value reference, a non-finite output
- * asked for) changes nothing. A failed
+ * asked for, an FMU state that this FMU could not have written) changes nothing. A failed
  * fmi2ExitInitializationMode or fmi2DoStep leaves the instance in the error state with its
  * previous state kept: fmi2SetFMUstate or fmi2Reset leaves it again.
  */
 #include <float.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -62,10 +63,11 @@ typedef struct {
     model_state s;
 } instance;
 
-/* an FMU state handed out by fmi2GetFMUstate */
+/* an FMU state handed out by fmi2GetFMUstate: the record and its CRC-32 */
 #define SNAPSHOT_MAGIC 0x454f4d36u /* "EOM6" */
 typedef struct {
-    unsigned magic;
+    uint32_t magic;
+    uint32_t crc;
     model_state s;
 } snapshot;
 
@@ -552,6 +554,151 @@ fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[],
 /* ---------------------------------------------------------------- FMU states */
 #define ANY_STATE_CALL ANY_LIVE
 
+/* CRC-32 as in IEEE 802.3 / zlib (reflected polynomial 0xEDB88320, initial value and final
+   complement all ones), one bit at a time: no table, no static data. */
+static uint32_t crc32_of(const void *data, size_t n)
+{
+    const unsigned char *b = (const unsigned char *)data;
+    uint32_t crc = 0xFFFFFFFFu;
+    size_t i;
+    int k;
+    for (i = 0; i < n; ++i) {
+        crc ^= b[i];
+        for (k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+    }
+    return crc ^ 0xFFFFFFFFu;
+}
+
+static int valid_phase(double ph)
+{
+    return ph == INSTANTIATED || ph == INITIALIZATION_MODE || ph == STEP_COMPLETE
+           || ph == STEP_FAILED || ph == TERMINATED || ph == ERROR_STATE;
+}
+
+static int all_zero(const double *v, size_t n)
+{
+    size_t k;
+    for (k = 0; k < n; ++k)
+        if (v[k] != 0.0 || signbit(v[k])) return 0;
+    return 1;
+}
+
+/* Is s a record this FMU could have produced itself? Checked as strictly as a fresh
+   initialization: the generated parameter rules, every double finite, the derived constants
+   bit-equal to eom_prepare(p), phase, holding, next_hit and time ordering. One check for
+   fmi2DeSerializeFMUstate and fmi2SetFMUstate; 0 with the reason in why when not. */
+static int check_record(const model_state *s, char *why, size_t size)
+{
+    static const char *const scalar_names[] = {"phase", "start_time", "time", "next_hit",
+                                               "holding"};
+    const double scalars[] = {s->phase, s->start_time, s->time, s->next_hit, s->holding};
+    double d[EOM_N_DERIVED > 0 ? EOM_N_DERIVED : 1], ts, limit;
+    char rule[512];
+    int k;
+    if (!all_finite(scalars, 5, scalar_names, "a field is not finite", why, size)) return 0;
+    if (!valid_phase(s->phase)) {
+        snprintf(why, size, "phase = %.17g is not a phase of the state machine", s->phase);
+        return 0;
+    }
+    if (!(s->holding == 0.0 || s->holding == 1.0)) {
+        snprintf(why, size, "holding = %.17g must be 0 or 1", s->holding);
+        return 0;
+    }
+    if (!(s->next_hit >= 0.0 && s->next_hit == floor(s->next_hit)
+          && s->next_hit <= 9007199254740992.0)) {
+        snprintf(why, size, "next_hit = %.17g must be a whole number from 0 to 2^53",
+                 s->next_hit);
+        return 0;
+    }
+    if (!(s->start_time <= s->time)) {
+        snprintf(why, size, "start_time = %.17g is after time = %.17g", s->start_time, s->time);
+        return 0;
+    }
+    k = first_non_finite(s->p, EOM_N_PARAMETERS);
+    if (k >= 0) {
+        snprintf(why, size, "a parameter is not finite (%s = %.17g)", eom_parameter_names[k],
+                 s->p[k]);
+        return 0;
+    }
+    if (!all_finite(s->u, EOM_N_INPUTS, fmu_input_names, "an input is not finite", why, size))
+        return 0;
+    if (s->phase == INSTANTIATED || s->phase == INITIALIZATION_MODE) {
+        /* before initialization: parameters as set so far (checked when initialization ends),
+           nothing derived, integrated or sampled yet */
+        if (!all_zero(s->d, sizeof s->d / sizeof(double)) || !all_zero(s->x, EOM_N_STATES)
+            || !all_zero(s->held_outputs, EOM_N_OUTPUTS) || s->next_hit != 0.0
+            || s->holding != 0.0 || s->time != s->start_time) {
+            snprintf(why, size, "a record before initialization (phase %.0f) holds a state, "
+                     "derived constants, samples or a time after its start", s->phase);
+            return 0;
+        }
+        return 1;
+    }
+    if (broken_rule(s->p, rule, sizeof rule)) {
+        snprintf(why, size, "a parameter breaks a rule: %s", rule);
+        return 0;
+    }
+    memset(d, 0, sizeof d);
+    eom_prepare(s->p, d);
+    for (k = 0; k < EOM_N_DERIVED; ++k)
+        if (memcmp(&d[k], &s->d[k], sizeof d[k]) != 0) {
+            snprintf(why, size, "the derived constant d[%d] = %.17g is not %.17g, what "
+                     "eom_prepare computes from the parameters", k, s->d[k], d[k]);
+            return 0;
+        }
+    if (!all_finite(s->x, EOM_N_STATES, fmu_state_names, "the state is not finite", why, size)
+        || !all_finite(s->held_outputs, EOM_N_OUTPUTS, fmu_output_names, "a held output is not "
+                       "finite", why, size))
+        return 0;
+    ts = sample_time(s);
+    if (ts <= 0.0) {
+        if (s->next_hit != 0.0 || s->holding != 0.0) {
+            snprintf(why, size, "next_hit = %.17g and holding = %.17g must be 0 with "
+                     "sample_time = %.17g <= 0", s->next_hit, s->holding, ts);
+            return 0;
+        }
+        return 1;
+    }
+    /* as fmi2DoStep leaves it: next_hit is the first hit at or after time - 1e-9 Ts, and the
+       outputs are held once a hit has happened */
+    limit = s->time - 1e-9 * ts;
+    if (!(hit_time(s, s->next_hit) >= limit)
+        || (s->next_hit > 0.0 && !(hit_time(s, s->next_hit - 1.0) < limit))) {
+        snprintf(why, size, "next_hit = %.17g (t = %.17g) is not the next hit after time = "
+                 "%.17g", s->next_hit, hit_time(s, s->next_hit), s->time);
+        return 0;
+    }
+    if (s->holding != (s->next_hit > 0.0 ? 1.0 : 0.0)) {
+        snprintf(why, size, "holding = %.17g does not match next_hit = %.17g", s->holding,
+                 s->next_hit);
+        return 0;
+    }
+    return 1;
+}
+
+static int valid_record(const instance *c, const model_state *s, const char *function)
+{
+    char why[640], text[768];
+    if (check_record(s, why, sizeof why)) return 1;
+    snprintf(text, sizeof text, "refused: not a state this FMU could have written: %s", why);
+    fail(c, function, text);
+    return 0;
+}
+
+/* the snapshot's own integrity: its magic and the CRC-32 of its record */
+static int valid_snapshot(const snapshot *shot)
+{
+    return shot && shot->magic == SNAPSHOT_MAGIC && shot->crc == crc32_of(&shot->s,
+                                                                           sizeof shot->s);
+}
+
+static void fill_snapshot(snapshot *shot, const model_state *s)
+{
+    shot->magic = SNAPSHOT_MAGIC;
+    shot->s = *s;
+    shot->crc = crc32_of(&shot->s, sizeof shot->s);
+}
+
 fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state)
 {
     instance *c = (instance *)component;
@@ -563,8 +710,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state)
         return fail(c, "fmi2GetFMUstate", "not an FMU state of this FMU");
     if (!shot) shot = (snapshot *)c->allocate(1, sizeof *shot);
     if (!shot) return fail(c, "fmi2GetFMUstate", "out of memory");
-    shot->magic = SNAPSHOT_MAGIC;
-    shot->s = c->s;
+    fill_snapshot(shot, &c->s);
     *state = shot;
     return fmi2OK;
 }
@@ -576,6 +722,10 @@ fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate state)
     if (!allowed(c, "fmi2SetFMUstate", ANY_STATE_CALL)) return fmi2Error;
     if (!shot || shot->magic != SNAPSHOT_MAGIC)
         return fail(c, "fmi2SetFMUstate", "not an FMU state of this FMU");
+    if (!valid_snapshot(shot))
+        return fail(c, "fmi2SetFMUstate", "refused: the FMU state was changed after "
+                    "fmi2GetFMUstate (checksum mismatch)");
+    if (!valid_record(c, &shot->s, "fmi2SetFMUstate")) return fmi2Error;
     c->s = shot->s;
     log_text(c, FMU_LOG_EVENTS, fmi2OK, "FMU state restored");
     return fmi2OK;
@@ -596,16 +746,19 @@ fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *state)
     return fmi2OK;
 }
 
-/* The serialized form: a flat, versioned, native-endian record:
-   magic[8] | format version | GUID[64] | six sizes | STATE_DOUBLES doubles. */
+/* The serialized form (format version 2): a flat, native-endian record, no pointers:
+   magic[8] | format version | GUID[64] | configuration[40] | six sizes | STATE_DOUBLES doubles |
+   CRC-32 of everything before it. Version 1 had no configuration and no CRC. */
 #define FORMAT_MAGIC "EOM6DOF\0"
-#define FORMAT_VERSION 1u
+#define FORMAT_VERSION 2u
 #define GUID_BYTES 64
+#define CONFIGURATION_BYTES 40
 typedef struct {
     char magic[8];
-    unsigned int version;
+    uint32_t version;
     char guid[GUID_BYTES];
-    unsigned int sizes[6];
+    char configuration[CONFIGURATION_BYTES];
+    uint32_t sizes[6];
 } blob_header;
 
 static void expected_header(blob_header *h)
@@ -614,7 +767,8 @@ static void expected_header(blob_header *h)
     memcpy(h->magic, FORMAT_MAGIC, sizeof h->magic);
     h->version = FORMAT_VERSION;
     strncpy(h->guid, FMU_GUID, GUID_BYTES - 1);
-    h->sizes[0] = (unsigned)STATE_DOUBLES;
+    strncpy(h->configuration, FMU_CONFIGURATION_ID, CONFIGURATION_BYTES - 1);
+    h->sizes[0] = (uint32_t)STATE_DOUBLES;
     h->sizes[1] = EOM_N_PARAMETERS;
     h->sizes[2] = EOM_N_DERIVED;
     h->sizes[3] = EOM_N_STATES;
@@ -622,7 +776,8 @@ static void expected_header(blob_header *h)
     h->sizes[5] = EOM_N_OUTPUTS;
 }
 
-#define BLOB_BYTES (sizeof(blob_header) + STATE_DOUBLES * sizeof(double))
+#define RECORD_BYTES (STATE_DOUBLES * sizeof(double))
+#define BLOB_BYTES (sizeof(blob_header) + RECORD_BYTES + sizeof(uint32_t))
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate state, size_t *size)
 {
@@ -641,6 +796,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate state, fm
     instance *c = (instance *)component;
     const snapshot *shot = (const snapshot *)state;
     blob_header h;
+    uint32_t crc;
     if (!allowed(c, "fmi2SerializeFMUstate", ANY_STATE_CALL)) return fmi2Error;
     if (!shot || shot->magic != SNAPSHOT_MAGIC)
         return fail(c, "fmi2SerializeFMUstate", "not an FMU state of this FMU");
@@ -649,14 +805,10 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate state, fm
                     "fmi2SerializedFMUstateSize");
     expected_header(&h);
     memcpy(bytes, &h, sizeof h);
-    memcpy(bytes + sizeof h, &shot->s, sizeof shot->s);
+    memcpy(bytes + sizeof h, &shot->s, RECORD_BYTES);
+    crc = crc32_of(bytes, sizeof h + RECORD_BYTES);
+    memcpy(bytes + sizeof h + RECORD_BYTES, &crc, sizeof crc);
     return fmi2OK;
-}
-
-static int valid_phase(double ph)
-{
-    return ph == INSTANTIATED || ph == INITIALIZATION_MODE || ph == STEP_COMPLETE
-           || ph == STEP_FAILED || ph == TERMINATED || ph == ERROR_STATE;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes[], size_t size,
@@ -667,30 +819,48 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes
     blob_header want, got;
     model_state s;
     snapshot *shot;
+    uint32_t crc;
+    char why[256];
     if (!allowed(c, f, ANY_STATE_CALL)) return fmi2Error;
     if (!bytes || !state) return fail(c, f, "no bytes or no place for the state (NULL)");
-    if (size < sizeof got) return fail(c, f, "refused: shorter than the state header");
-    expected_header(&want);
-    memcpy(&got, bytes, sizeof got);
-    if (memcmp(got.magic, want.magic, sizeof got.magic) != 0)
-        return fail(c, f, "refused: not a serialized state of this FMU (bad magic)");
-    if (got.version != want.version)
-        return fail(c, f, "refused: unknown serialization format version");
-    if (memcmp(got.guid, want.guid, GUID_BYTES) != 0)
-        return fail(c, f, "refused: serialized by an FMU with another interface (GUID)");
-    if (memcmp(got.sizes, want.sizes, sizeof got.sizes) != 0)
-        return fail(c, f, "refused: the state sizes do not match this FMU");
-    if (size != BLOB_BYTES) return fail(c, f, "refused: the length does not match the sizes");
-    memcpy(&s, bytes + sizeof got, sizeof s);
-    if (!valid_phase(s.phase) || !finite_all(s.p, EOM_N_PARAMETERS)
-        || !(s.holding == 0.0 || s.holding == 1.0))
-        return fail(c, f, "refused: corrupt state record");
     shot = (snapshot *)*state;
     if (shot && shot->magic != SNAPSHOT_MAGIC) return fail(c, f, "not an FMU state of this FMU");
+    expected_header(&want);
+    /* magic and version say which layout the rest has; nothing else is read before the
+       length and the checksum are right */
+    if (size < sizeof want.magic + sizeof want.version)
+        return fail(c, f, "refused: shorter than the state header");
+    if (memcmp(bytes, want.magic, sizeof want.magic) != 0)
+        return fail(c, f, "refused: not a serialized state of this FMU (bad magic)");
+    memcpy(&got.version, bytes + sizeof got.magic, sizeof got.version);
+    if (got.version != want.version) {
+        snprintf(why, sizeof why, "refused: serialization format version %lu; this FMU reads "
+                 "format version %lu only", (unsigned long)got.version,
+                 (unsigned long)want.version);
+        return fail(c, f, why);
+    }
+    if (size != BLOB_BYTES) {
+        snprintf(why, sizeof why, "refused: the length does not match: %lu bytes, where "
+                 "format version %lu has %lu", (unsigned long)size, (unsigned long)want.version,
+                 (unsigned long)BLOB_BYTES);
+        return fail(c, f, why);
+    }
+    memcpy(&crc, bytes + sizeof got + RECORD_BYTES, sizeof crc);
+    if (crc != crc32_of(bytes, sizeof got + RECORD_BYTES))
+        return fail(c, f, "refused: the checksum (CRC-32) does not match: a corrupted state");
+    memcpy(&got, bytes, sizeof got);
+    if (memcmp(got.guid, want.guid, GUID_BYTES) != 0)
+        return fail(c, f, "refused: serialized by an FMU with another interface (GUID)");
+    if (memcmp(got.configuration, want.configuration, CONFIGURATION_BYTES) != 0)
+        return fail(c, f, "refused: serialized by a build of another configuration (units or "
+                    "parameter start values: configuration " FMU_CONFIGURATION_ID " here)");
+    if (memcmp(got.sizes, want.sizes, sizeof got.sizes) != 0)
+        return fail(c, f, "refused: the state sizes do not match this FMU");
+    memcpy(&s, bytes + sizeof got, sizeof s);
+    if (!valid_record(c, &s, f)) return fmi2Error;
     if (!shot) shot = (snapshot *)c->allocate(1, sizeof *shot);
     if (!shot) return fail(c, f, "out of memory");
-    shot->magic = SNAPSHOT_MAGIC;
-    shot->s = s;
+    fill_snapshot(shot, &s);
     *state = shot;
     return fmi2OK;
 }

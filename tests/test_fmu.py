@@ -8,10 +8,12 @@ from __future__ import annotations
 import ctypes
 import math
 import os
+import struct
 import subprocess
 import sys
 import threading
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -489,16 +491,19 @@ def test_corrupt_or_foreign_serialized_states_are_refused(slave):
     slave.start()
     blob = bytearray(slave.fmu.serializeFMUstate(slave.fmu.getFMUstate()))
 
-    def flipped(at):
+    def flipped(at, sign=False):
         b = bytearray(blob)
         b[at] ^= 0xFF
+        if sign:  # a blob whose checksum is right (format version 2 ends in a CRC-32)
+            b[-4:] = struct.pack("<I", zlib.crc32(bytes(b[:-4])))
         return bytes(b)
 
-    cases = {"bad magic": flipped(0), "format version": flipped(8),
-             "GUID": flipped(12), "sizes": flipped(76),
-             "shorter than the state header": bytes(blob[:50]),
+    cases = {"bad magic": flipped(0), "format version": flipped(8), "checksum": flipped(200),
+             "GUID": flipped(12, True), "another configuration": flipped(76, True),
+             "sizes": flipped(116, True), "could have written": flipped(140, True),
+             "shorter than the state header": bytes(blob[:10]),
              "length does not match": bytes(blob[:-8]),
-             "length does not match ": bytes(blob) + b"\0" * 8, "corrupt": flipped(100)}
+             "length does not match ": bytes(blob) + b"\0" * 8}
     for why, data in cases.items():
         assert why.strip() in slave.refused("deSerializeFMUstate", data), why
 

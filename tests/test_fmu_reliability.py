@@ -156,3 +156,124 @@ def test_the_sample_cap_still_holds(default):
     assert "more than 10000000 samples" in s.refused("doStep", 0.0, 11.0)
     s.fmu.doStep(0.0, 1e-5)  # the refusal changed nothing
     s.free()
+
+
+# ---------------------------------------------------------------- 3. restored FMU states
+def _cases(blob: bytes, sampled_record: bool):
+    at = record_index(blob)
+    t = value(blob, at["time"])
+    cases = [
+        ("time", math.nan, "time = nan"), ("time", math.inf, "time = inf"),
+        ("time", -math.inf, "time = -inf"), ("start_time", math.nan, "start_time = nan"),
+        ("start_time", t + 1.0, "start_time"), ("next_hit", math.nan, "next_hit = nan"),
+        ("next_hit", -1.0, "next_hit"), ("next_hit", 0.5, "next_hit"),
+        ("phase", 3.0, "phase"), ("phase", 0.0, "phase"), ("holding", 2.0, "holding"),
+        ("holding", 0.5, "holding"),
+        (at["x"], math.nan, "Vb[1] = nan"), (at["x"] + 14, math.inf, "m = inf"),
+        (at["d"], math.nan, "derived"), (at["d"] + 3, math.inf, "derived"),
+        (at["d"], np.nextafter(value(blob, at["d"]), 1.0), "derived"),
+        (at["u"], math.nan, "F[1] = nan"), (at["u"] + 6, -math.inf, "m_dot = -inf"),
+        (at["held"], math.nan, "V_ECEF[1] = nan"), (at["held"] + 54, math.inf, "Fuel = inf"),
+        (at["p"] + P("empty_mass"), -0.5, "empty_mass = -0.5"),
+        (at["p"] + P("initial_mass"), -1.0, "initial_mass = -1"),
+        (at["p"] + P("full_mass"), 0.4, "empty_mass = 0.5 must be < full_mass"),
+        (at["p"] + P("equatorial_radius"), -1.0, "equatorial_radius = -1"),
+        (at["p"] + P("flattening"), 1.5, "flattening = 1.5"),
+        (at["p"] + P("sample_time"), math.nan, "sample_time = nan"),
+    ] + [(at["p"] + P("substeps"), v, f"substeps = {v:.17g}")
+         for v in (0.0, -100.0, 100.5, 1e300, 4.3e11)]
+    if sampled_record:  # next_hit must be the next hit after the time
+        j = value(blob, at["next_hit"])
+        cases += [("next_hit", j + 1.0, "next_hit"), ("next_hit", j - 1.0, "next_hit"),
+                  ("holding", 0.0, "holding")]
+    else:
+        cases += [("next_hit", 5.0, "next_hit"), ("holding", 1.0, "holding")]
+    return [(at.get(k, k), v, why) for k, v, why in cases]
+
+
+@pytest.mark.parametrize("which", ["default", "sampled"])
+def test_restored_records_are_checked_as_strictly_as_an_initialization(default, sampled, which):
+    folder = default if which == "default" else sampled
+    rows = wobbly_rows(40, 0.01)
+    a = running(folder, 20, start_time=0.5)
+    blob = blob_of(a)
+    expected = a.run(rows[20:], start_time=0.5, first=20)
+    b = Slave(folder, name="b").start()
+    for index, v, why in _cases(blob, which == "sampled"):
+        bad = edited(blob, index, v)
+        text = b.refused("deSerializeFMUstate", bad)
+        assert why in text, (index, v, why, text)
+        assert "refused" in text
+    # the refusals left b as it was: a good blob still restores and continues bit-identically
+    b.fmu.setFMUstate(b.fmu.deSerializeFMUstate(blob))
+    same(b.run(rows[20:], start_time=0.5, first=20), expected)
+    a.free()
+    b.free()
+
+
+def test_every_single_bit_flip_of_a_blob_is_refused(sampled):
+    s = running(sampled, 20)
+    blob = blob_of(s)
+    data = bytearray(blob)
+    accepted = []
+    for bit in range(8 * len(blob)):
+        data[bit // 8] ^= 1 << (bit % 8)
+        try:
+            s.fmu.deSerializeFMUstate(bytes(data))
+            accepted.append(bit)
+        except Exception:
+            pass
+        data[bit // 8] ^= 1 << (bit % 8)
+    assert not accepted, f"{len(accepted)} of {8 * len(blob)} flips accepted, first {accepted[:5]}"
+    data[200] ^= 0x10
+    assert "checksum" in s.refused("deSerializeFMUstate", bytes(data))
+    s.fmu.deSerializeFMUstate(blob)  # and the blob itself is fine
+    s.free()
+
+
+def test_the_checksum_is_crc32_over_header_and_record(default):
+    s = running(default, 3)
+    blob = blob_of(s)
+    assert struct.unpack("<I", blob[-4:])[0] == zlib.crc32(blob[:-4])
+    assert blob[:8] == b"EOM6DOF\0" and struct.unpack_from("<I", blob, 8)[0] == 2
+    s.free()
+
+
+def test_a_state_of_other_units_or_another_configuration_is_refused(default):
+    target = Slave(default).start()
+    for values in ({"units": table.UNIT_SYSTEMS[1]}, TANK, SAMPLED):
+        other = running(unzipped(values), 5)
+        text = target.refused("deSerializeFMUstate", blob_of(other))
+        assert "another configuration" in text, (values, text)
+        other.free()
+    target.fmu.doStep(0.0, 0.01)
+    target.free()
+
+
+def test_a_version_1_blob_is_refused_naming_both_versions(default):
+    s = running(default, 5)
+    blob = blob_of(s)
+    guid = blob[12:76]
+    sizes = blob[HEADER - 24:HEADER]
+    v1 = b"EOM6DOF\0" + struct.pack("<I", 1) + guid + sizes + blob[HEADER:-4]
+    text = s.refused("deSerializeFMUstate", v1)
+    assert "format version 1" in text and "version 2" in text, text
+    s.free()
+
+
+def test_set_fmu_state_refuses_a_scribbled_snapshot_and_keeps_the_state(default):
+    rows = wobbly_rows(30, 0.01)
+    s = running(default, 10)
+    state = s.fmu.getFMUstate()
+    expected = s.run(rows[10:], first=10)
+    s.fmu.setFMUstate(state)
+    record = state.value + 8  # the snapshot: magic, CRC-32, record
+    for index, v in ((2, math.nan), (5 + P("substeps"), 1e300), (5 + P("empty_mass"), -0.5)):
+        kept = ctypes.c_double.from_address(record + 8 * index).value
+        ctypes.c_double.from_address(record + 8 * index).value = v
+        assert "refused" in s.refused("setFMUstate", state)
+        ctypes.c_double.from_address(record + 8 * index).value = kept
+    s.fmu.setFMUstate(state)  # restored unharmed: continues bit-identically
+    same(s.run(rows[10:], first=10), expected)
+    s.fmu.freeFMUstate(state)
+    s.free()
