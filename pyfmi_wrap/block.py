@@ -11,6 +11,7 @@ they are checked before anything is instantiated, and a bad one raises ConfigErr
 """
 from __future__ import annotations
 
+import itertools
 import shutil
 import struct
 import tempfile
@@ -25,6 +26,7 @@ N_INPUTS, N_OUTPUTS = len(INPUT_SCALARS), len(OUTPUT_SCALARS)
 VR = value_references()
 INPUT_VRS = [VR[n] for n in INPUT_SCALARS]
 OUTPUT_VRS = [VR[n] for n in OUTPUT_SCALARS]
+_INSTANCE_NUMBERS = itertools.count(1)  # each FMU instance of the process has its own name
 
 
 class Outputs:
@@ -233,9 +235,10 @@ class _FmuBackend:
         path = fmu or cached_fmu({"units": config["units"]})
         self.folder = extract(str(path), unzipdir=tempfile.mkdtemp(prefix="eom6dof-"))
         md = read_model_description(self.folder)
+        self.name = f"eom6dof-{next(_INSTANCE_NUMBERS)}"
         self.slave = FMU2Slave(guid=md.guid, unzipDirectory=self.folder,
                                modelIdentifier=md.coSimulation.modelIdentifier,
-                               instanceName="eom6dof")
+                               instanceName=self.name)
         self.flat = flatten_config(config)
         self.start_time = start_time
         self.messages = []  # the FMU's warnings and errors, newest last
@@ -248,18 +251,21 @@ class _FmuBackend:
             raise
 
     def _callbacks(self):
-        from ctypes import byref
+        """This instance's own logger. Not fmpy's addLoggerProxy: it keeps one Python logger
+        for the whole process (the last registered), so with two Blocks alive every message
+        went to the newest one. The proxy only formats printf arguments, and this FMU never
+        passes any (its messages are plain text, '%' and '#' replaced)."""
         from fmpy import fmi2
-        from fmpy.logging import addLoggerProxy
+        messages, name = self.messages, self.name.encode()
 
         def logger(env, instance, status, category, message):
-            self.messages.append(message.decode("utf-8", "replace"))
-            del self.messages[:-20]
+            if instance == name:
+                messages.append(message.decode("utf-8", "replace"))
+                del messages[:-20]
         cb = fmi2.fmi2CallbackFunctions()
         cb.logger = fmi2.fmi2CallbackLoggerTYPE(logger)
         cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
         cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
-        addLoggerProxy(byref(cb))
         self._keep = (cb, logger)  # the FMU calls these for as long as it lives
         return cb
 
@@ -287,7 +293,7 @@ class _FmuBackend:
         self.slave.setReal(INPUT_VRS, u.tolist())
 
     def outputs(self):
-        return self.slave.getReal(OUTPUT_VRS)
+        return self._call(self.slave.getReal, OUTPUT_VRS)
 
     def do_step(self, h, t):
         """A refused step raises; the FMU keeps its state (set_state or reset continues)."""
