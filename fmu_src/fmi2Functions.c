@@ -800,6 +800,9 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate state, fm
     if (!allowed(c, "fmi2SerializeFMUstate", ANY_STATE_CALL)) return fmi2Error;
     if (!shot || shot->magic != SNAPSHOT_MAGIC)
         return fail(c, "fmi2SerializeFMUstate", "not an FMU state of this FMU");
+    if (!valid_snapshot(shot))
+        return fail(c, "fmi2SerializeFMUstate", "refused: the FMU state was changed after "
+                    "fmi2GetFMUstate (checksum mismatch)");
     if (!bytes || size < BLOB_BYTES)
         return fail(c, "fmi2SerializeFMUstate", "the buffer is smaller than "
                     "fmi2SerializedFMUstateSize");

@@ -268,11 +268,19 @@ def test_set_fmu_state_refuses_a_scribbled_snapshot_and_keeps_the_state(default)
     expected = s.run(rows[10:], first=10)
     s.fmu.setFMUstate(state)
     record = state.value + 8  # the snapshot: magic, CRC-32, record
-    for index, v in ((2, math.nan), (5 + P("substeps"), 1e300), (5 + P("empty_mass"), -0.5)):
-        kept = ctypes.c_double.from_address(record + 8 * index).value
+    n_bytes = len(s.fmu.serializeFMUstate(state)) - HEADER - 4
+    crc = ctypes.c_uint32.from_address(state.value + 4)
+    for index, v, why in ((2, math.nan, "time = nan"),
+                          (5 + P("substeps"), 1e300, "substeps = 1.0000000000000001e+300"),
+                          (5 + P("empty_mass"), -0.5, "empty_mass = -0.5")):
+        kept, kept_crc = ctypes.c_double.from_address(record + 8 * index).value, crc.value
         ctypes.c_double.from_address(record + 8 * index).value = v
-        assert "refused" in s.refused("setFMUstate", state)
+        assert "checksum" in s.refused("setFMUstate", state)
+        assert "checksum" in s.refused("serializeFMUstate", state)
+        crc.value = zlib.crc32(ctypes.string_at(record, n_bytes))  # a consistent scribble
+        assert why in s.refused("setFMUstate", state), why  # the same check as a blob's
         ctypes.c_double.from_address(record + 8 * index).value = kept
+        crc.value = kept_crc
     s.fmu.setFMUstate(state)  # restored unharmed: continues bit-identically
     same(s.run(rows[10:], first=10), expected)
     s.fmu.freeFMUstate(state)
