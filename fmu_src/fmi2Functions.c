@@ -8,12 +8,14 @@
  * from the importer. One instance struct, no globals, no mutable static data; every allocation
  * goes through the importer's allocateMemory/freeMemory callbacks.
  *
- * A refused call (illegal call sequence, unknown or read-only value reference) changes nothing.
- * A failed fmi2ExitInitializationMode or fmi2DoStep leaves the instance in the error state with
- * its previous state kept: fmi2SetFMUstate or fmi2Reset leaves it again.
+ * A refused call (illegal call sequence, unknown or read-only value reference, a non-finite output
+ * asked for, an FMU state that this FMU could not have written) changes nothing. A failed
+ * fmi2ExitInitializationMode or fmi2DoStep leaves the instance in the error state with its
+ * previous state kept: fmi2SetFMUstate or fmi2Reset leaves it again.
  */
 #include <float.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -61,10 +63,11 @@ typedef struct {
     model_state s;
 } instance;
 
-/* an FMU state handed out by fmi2GetFMUstate */
+/* an FMU state handed out by fmi2GetFMUstate: the record and its CRC-32 */
 #define SNAPSHOT_MAGIC 0x454f4d36u /* "EOM6" */
 typedef struct {
-    unsigned magic;
+    uint32_t magic;
+    uint32_t crc;
     model_state s;
 } snapshot;
 
@@ -121,6 +124,25 @@ static int finite_all(const double *v, size_t n)
     for (k = 0; k < n; ++k)
         if (!isfinite(v[k])) return 0;
     return 1;
+}
+
+/* Index of the first non-finite value of v, or -1. */
+static int first_non_finite(const double *v, int n)
+{
+    int k;
+    for (k = 0; k < n; ++k)
+        if (!isfinite(v[k])) return k;
+    return -1;
+}
+
+/* 1 when v[0..n) is all finite; otherwise 0 and "what (name = value)" in text. */
+static int all_finite(const double *v, int n, const char *const names[], const char *what,
+                      char *text, size_t size)
+{
+    int k = first_non_finite(v, n);
+    if (k < 0) return 1;
+    snprintf(text, size, "%s (%s = %.17g)", what, names[k], v[k]);
+    return 0;
 }
 
 static int in_range(fmi2ValueReference vr, unsigned first, unsigned n)
@@ -389,12 +411,20 @@ fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[], s
     model_state initial;
     const model_state *s;
     double y[EOM_N_OUTPUTS];
-    int have_outputs = 0;
+    char why[256];
+    int have_outputs = 0, k;
     size_t i;
     if (!allowed(c, "fmi2GetReal", READABLE)) return fmi2Error;
     s = &c->s;
+    /* first every reference and every output asked for: a refused call writes nothing. The
+       outputs are computed afresh from the state and the inputs as set now (direct
+       feedthrough); a non-finite one is refused, the state untouched. */
     for (i = 0; i < n; ++i) {
-        if (is_output(vr[i]) && !have_outputs) {
+        if (!(is_input(vr[i]) || is_output(vr[i]) || is_real_parameter(vr[i])
+              || vr[i] == FMU_VR_TIME))
+            return fail(c, "fmi2GetReal", "unknown value reference (not a Real variable)");
+        if (!is_output(vr[i])) continue;
+        if (!have_outputs) {
             if ((int)s->phase == INITIALIZATION_MODE) {
                 initial = c->s;
                 if (!initial_state(c, &initial, "fmi2GetReal")) return fmi2Error;
@@ -403,11 +433,19 @@ fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[], s
             current_outputs(s, y);
             have_outputs = 1;
         }
+        k = (int)(vr[i] - FMU_VR_FIRST_OUTPUT);
+        if (!isfinite(y[k])) {
+            snprintf(why, sizeof why, "the output %s = %.17g is not finite (from the state and "
+                     "the inputs as set now): nothing is returned, the state is kept",
+                     fmu_output_names[k], y[k]);
+            return fail(c, "fmi2GetReal", why);
+        }
+    }
+    for (i = 0; i < n; ++i) {
         if (is_input(vr[i])) value[i] = s->u[vr[i] - FMU_VR_FIRST_INPUT];
         else if (is_output(vr[i])) value[i] = y[vr[i] - FMU_VR_FIRST_OUTPUT];
         else if (is_real_parameter(vr[i])) value[i] = s->p[vr[i] - FMU_VR_FIRST_PARAMETER];
-        else if (vr[i] == FMU_VR_TIME) value[i] = s->time;
-        else return fail(c, "fmi2GetReal", "unknown value reference (not a Real variable)");
+        else value[i] = s->time;
     }
     return fmi2OK;
 }
@@ -516,6 +554,151 @@ fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[],
 /* ---------------------------------------------------------------- FMU states */
 #define ANY_STATE_CALL ANY_LIVE
 
+/* CRC-32 as in IEEE 802.3 / zlib (reflected polynomial 0xEDB88320, initial value and final
+   complement all ones), one bit at a time: no table, no static data. */
+static uint32_t crc32_of(const void *data, size_t n)
+{
+    const unsigned char *b = (const unsigned char *)data;
+    uint32_t crc = 0xFFFFFFFFu;
+    size_t i;
+    int k;
+    for (i = 0; i < n; ++i) {
+        crc ^= b[i];
+        for (k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+    }
+    return crc ^ 0xFFFFFFFFu;
+}
+
+static int valid_phase(double ph)
+{
+    return ph == INSTANTIATED || ph == INITIALIZATION_MODE || ph == STEP_COMPLETE
+           || ph == STEP_FAILED || ph == TERMINATED || ph == ERROR_STATE;
+}
+
+static int all_zero(const double *v, size_t n)
+{
+    size_t k;
+    for (k = 0; k < n; ++k)
+        if (v[k] != 0.0 || signbit(v[k])) return 0;
+    return 1;
+}
+
+/* Is s a record this FMU could have produced itself? Checked as strictly as a fresh
+   initialization: the generated parameter rules, every double finite, the derived constants
+   bit-equal to eom_prepare(p), phase, holding, next_hit and time ordering. One check for
+   fmi2DeSerializeFMUstate and fmi2SetFMUstate; 0 with the reason in why when not. */
+static int check_record(const model_state *s, char *why, size_t size)
+{
+    static const char *const scalar_names[] = {"phase", "start_time", "time", "next_hit",
+                                               "holding"};
+    const double scalars[] = {s->phase, s->start_time, s->time, s->next_hit, s->holding};
+    double d[EOM_N_DERIVED > 0 ? EOM_N_DERIVED : 1], ts, limit;
+    char rule[512];
+    int k;
+    if (!all_finite(scalars, 5, scalar_names, "a field is not finite", why, size)) return 0;
+    if (!valid_phase(s->phase)) {
+        snprintf(why, size, "phase = %.17g is not a phase of the state machine", s->phase);
+        return 0;
+    }
+    if (!(s->holding == 0.0 || s->holding == 1.0)) {
+        snprintf(why, size, "holding = %.17g must be 0 or 1", s->holding);
+        return 0;
+    }
+    if (!(s->next_hit >= 0.0 && s->next_hit == floor(s->next_hit)
+          && s->next_hit <= 9007199254740992.0)) {
+        snprintf(why, size, "next_hit = %.17g must be a whole number from 0 to 2^53",
+                 s->next_hit);
+        return 0;
+    }
+    if (!(s->start_time <= s->time)) {
+        snprintf(why, size, "start_time = %.17g is after time = %.17g", s->start_time, s->time);
+        return 0;
+    }
+    k = first_non_finite(s->p, EOM_N_PARAMETERS);
+    if (k >= 0) {
+        snprintf(why, size, "a parameter is not finite (%s = %.17g)", eom_parameter_names[k],
+                 s->p[k]);
+        return 0;
+    }
+    if (!all_finite(s->u, EOM_N_INPUTS, fmu_input_names, "an input is not finite", why, size))
+        return 0;
+    if (s->phase == INSTANTIATED || s->phase == INITIALIZATION_MODE) {
+        /* before initialization: parameters as set so far (checked when initialization ends),
+           nothing derived, integrated or sampled yet */
+        if (!all_zero(s->d, sizeof s->d / sizeof(double)) || !all_zero(s->x, EOM_N_STATES)
+            || !all_zero(s->held_outputs, EOM_N_OUTPUTS) || s->next_hit != 0.0
+            || s->holding != 0.0 || s->time != s->start_time) {
+            snprintf(why, size, "a record before initialization (phase %.0f) holds a state, "
+                     "derived constants, samples or a time after its start", s->phase);
+            return 0;
+        }
+        return 1;
+    }
+    if (broken_rule(s->p, rule, sizeof rule)) {
+        snprintf(why, size, "a parameter breaks a rule: %s", rule);
+        return 0;
+    }
+    memset(d, 0, sizeof d);
+    eom_prepare(s->p, d);
+    for (k = 0; k < EOM_N_DERIVED; ++k)
+        if (memcmp(&d[k], &s->d[k], sizeof d[k]) != 0) {
+            snprintf(why, size, "the derived constant d[%d] = %.17g is not %.17g, what "
+                     "eom_prepare computes from the parameters", k, s->d[k], d[k]);
+            return 0;
+        }
+    if (!all_finite(s->x, EOM_N_STATES, fmu_state_names, "the state is not finite", why, size)
+        || !all_finite(s->held_outputs, EOM_N_OUTPUTS, fmu_output_names, "a held output is not "
+                       "finite", why, size))
+        return 0;
+    ts = sample_time(s);
+    if (ts <= 0.0) {
+        if (s->next_hit != 0.0 || s->holding != 0.0) {
+            snprintf(why, size, "next_hit = %.17g and holding = %.17g must be 0 with "
+                     "sample_time = %.17g <= 0", s->next_hit, s->holding, ts);
+            return 0;
+        }
+        return 1;
+    }
+    /* as fmi2DoStep leaves it: next_hit is the first hit at or after time - 1e-9 Ts, and the
+       outputs are held once a hit has happened */
+    limit = s->time - 1e-9 * ts;
+    if (!(hit_time(s, s->next_hit) >= limit)
+        || (s->next_hit > 0.0 && !(hit_time(s, s->next_hit - 1.0) < limit))) {
+        snprintf(why, size, "next_hit = %.17g (t = %.17g) is not the next hit after time = "
+                 "%.17g", s->next_hit, hit_time(s, s->next_hit), s->time);
+        return 0;
+    }
+    if (s->holding != (s->next_hit > 0.0 ? 1.0 : 0.0)) {
+        snprintf(why, size, "holding = %.17g does not match next_hit = %.17g", s->holding,
+                 s->next_hit);
+        return 0;
+    }
+    return 1;
+}
+
+static int valid_record(const instance *c, const model_state *s, const char *function)
+{
+    char why[640], text[768];
+    if (check_record(s, why, sizeof why)) return 1;
+    snprintf(text, sizeof text, "refused: not a state this FMU could have written: %s", why);
+    fail(c, function, text);
+    return 0;
+}
+
+/* the snapshot's own integrity: its magic and the CRC-32 of its record */
+static int valid_snapshot(const snapshot *shot)
+{
+    return shot && shot->magic == SNAPSHOT_MAGIC && shot->crc == crc32_of(&shot->s,
+                                                                           sizeof shot->s);
+}
+
+static void fill_snapshot(snapshot *shot, const model_state *s)
+{
+    shot->magic = SNAPSHOT_MAGIC;
+    shot->s = *s;
+    shot->crc = crc32_of(&shot->s, sizeof shot->s);
+}
+
 fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state)
 {
     instance *c = (instance *)component;
@@ -527,8 +710,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state)
         return fail(c, "fmi2GetFMUstate", "not an FMU state of this FMU");
     if (!shot) shot = (snapshot *)c->allocate(1, sizeof *shot);
     if (!shot) return fail(c, "fmi2GetFMUstate", "out of memory");
-    shot->magic = SNAPSHOT_MAGIC;
-    shot->s = c->s;
+    fill_snapshot(shot, &c->s);
     *state = shot;
     return fmi2OK;
 }
@@ -540,6 +722,10 @@ fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate state)
     if (!allowed(c, "fmi2SetFMUstate", ANY_STATE_CALL)) return fmi2Error;
     if (!shot || shot->magic != SNAPSHOT_MAGIC)
         return fail(c, "fmi2SetFMUstate", "not an FMU state of this FMU");
+    if (!valid_snapshot(shot))
+        return fail(c, "fmi2SetFMUstate", "refused: the FMU state was changed after "
+                    "fmi2GetFMUstate (checksum mismatch)");
+    if (!valid_record(c, &shot->s, "fmi2SetFMUstate")) return fmi2Error;
     c->s = shot->s;
     log_text(c, FMU_LOG_EVENTS, fmi2OK, "FMU state restored");
     return fmi2OK;
@@ -560,16 +746,19 @@ fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *state)
     return fmi2OK;
 }
 
-/* The serialized form: a flat, versioned, native-endian record:
-   magic[8] | format version | GUID[64] | six sizes | STATE_DOUBLES doubles. */
+/* The serialized form (format version 2): a flat, native-endian record, no pointers:
+   magic[8] | format version | GUID[64] | configuration[40] | six sizes | STATE_DOUBLES doubles |
+   CRC-32 of everything before it. Version 1 had no configuration and no CRC. */
 #define FORMAT_MAGIC "EOM6DOF\0"
-#define FORMAT_VERSION 1u
+#define FORMAT_VERSION 2u
 #define GUID_BYTES 64
+#define CONFIGURATION_BYTES 40
 typedef struct {
     char magic[8];
-    unsigned int version;
+    uint32_t version;
     char guid[GUID_BYTES];
-    unsigned int sizes[6];
+    char configuration[CONFIGURATION_BYTES];
+    uint32_t sizes[6];
 } blob_header;
 
 static void expected_header(blob_header *h)
@@ -578,7 +767,8 @@ static void expected_header(blob_header *h)
     memcpy(h->magic, FORMAT_MAGIC, sizeof h->magic);
     h->version = FORMAT_VERSION;
     strncpy(h->guid, FMU_GUID, GUID_BYTES - 1);
-    h->sizes[0] = (unsigned)STATE_DOUBLES;
+    strncpy(h->configuration, FMU_CONFIGURATION_ID, CONFIGURATION_BYTES - 1);
+    h->sizes[0] = (uint32_t)STATE_DOUBLES;
     h->sizes[1] = EOM_N_PARAMETERS;
     h->sizes[2] = EOM_N_DERIVED;
     h->sizes[3] = EOM_N_STATES;
@@ -586,7 +776,8 @@ static void expected_header(blob_header *h)
     h->sizes[5] = EOM_N_OUTPUTS;
 }
 
-#define BLOB_BYTES (sizeof(blob_header) + STATE_DOUBLES * sizeof(double))
+#define RECORD_BYTES (STATE_DOUBLES * sizeof(double))
+#define BLOB_BYTES (sizeof(blob_header) + RECORD_BYTES + sizeof(uint32_t))
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate state, size_t *size)
 {
@@ -605,22 +796,22 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate state, fm
     instance *c = (instance *)component;
     const snapshot *shot = (const snapshot *)state;
     blob_header h;
+    uint32_t crc;
     if (!allowed(c, "fmi2SerializeFMUstate", ANY_STATE_CALL)) return fmi2Error;
     if (!shot || shot->magic != SNAPSHOT_MAGIC)
         return fail(c, "fmi2SerializeFMUstate", "not an FMU state of this FMU");
+    if (!valid_snapshot(shot))
+        return fail(c, "fmi2SerializeFMUstate", "refused: the FMU state was changed after "
+                    "fmi2GetFMUstate (checksum mismatch)");
     if (!bytes || size < BLOB_BYTES)
         return fail(c, "fmi2SerializeFMUstate", "the buffer is smaller than "
                     "fmi2SerializedFMUstateSize");
     expected_header(&h);
     memcpy(bytes, &h, sizeof h);
-    memcpy(bytes + sizeof h, &shot->s, sizeof shot->s);
+    memcpy(bytes + sizeof h, &shot->s, RECORD_BYTES);
+    crc = crc32_of(bytes, sizeof h + RECORD_BYTES);
+    memcpy(bytes + sizeof h + RECORD_BYTES, &crc, sizeof crc);
     return fmi2OK;
-}
-
-static int valid_phase(double ph)
-{
-    return ph == INSTANTIATED || ph == INITIALIZATION_MODE || ph == STEP_COMPLETE
-           || ph == STEP_FAILED || ph == TERMINATED || ph == ERROR_STATE;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes[], size_t size,
@@ -631,30 +822,48 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes
     blob_header want, got;
     model_state s;
     snapshot *shot;
+    uint32_t crc;
+    char why[256];
     if (!allowed(c, f, ANY_STATE_CALL)) return fmi2Error;
     if (!bytes || !state) return fail(c, f, "no bytes or no place for the state (NULL)");
-    if (size < sizeof got) return fail(c, f, "refused: shorter than the state header");
-    expected_header(&want);
-    memcpy(&got, bytes, sizeof got);
-    if (memcmp(got.magic, want.magic, sizeof got.magic) != 0)
-        return fail(c, f, "refused: not a serialized state of this FMU (bad magic)");
-    if (got.version != want.version)
-        return fail(c, f, "refused: unknown serialization format version");
-    if (memcmp(got.guid, want.guid, GUID_BYTES) != 0)
-        return fail(c, f, "refused: serialized by an FMU with another interface (GUID)");
-    if (memcmp(got.sizes, want.sizes, sizeof got.sizes) != 0)
-        return fail(c, f, "refused: the state sizes do not match this FMU");
-    if (size != BLOB_BYTES) return fail(c, f, "refused: the length does not match the sizes");
-    memcpy(&s, bytes + sizeof got, sizeof s);
-    if (!valid_phase(s.phase) || !finite_all(s.p, EOM_N_PARAMETERS)
-        || !(s.holding == 0.0 || s.holding == 1.0))
-        return fail(c, f, "refused: corrupt state record");
     shot = (snapshot *)*state;
     if (shot && shot->magic != SNAPSHOT_MAGIC) return fail(c, f, "not an FMU state of this FMU");
+    expected_header(&want);
+    /* magic and version say which layout the rest has; nothing else is read before the
+       length and the checksum are right */
+    if (size < sizeof want.magic + sizeof want.version)
+        return fail(c, f, "refused: shorter than the state header");
+    if (memcmp(bytes, want.magic, sizeof want.magic) != 0)
+        return fail(c, f, "refused: not a serialized state of this FMU (bad magic)");
+    memcpy(&got.version, bytes + sizeof got.magic, sizeof got.version);
+    if (got.version != want.version) {
+        snprintf(why, sizeof why, "refused: serialization format version %lu; this FMU reads "
+                 "format version %lu only", (unsigned long)got.version,
+                 (unsigned long)want.version);
+        return fail(c, f, why);
+    }
+    if (size != BLOB_BYTES) {
+        snprintf(why, sizeof why, "refused: the length does not match: %lu bytes, where "
+                 "format version %lu has %lu", (unsigned long)size, (unsigned long)want.version,
+                 (unsigned long)BLOB_BYTES);
+        return fail(c, f, why);
+    }
+    memcpy(&crc, bytes + sizeof got + RECORD_BYTES, sizeof crc);
+    if (crc != crc32_of(bytes, sizeof got + RECORD_BYTES))
+        return fail(c, f, "refused: the checksum (CRC-32) does not match: a corrupted state");
+    memcpy(&got, bytes, sizeof got);
+    if (memcmp(got.guid, want.guid, GUID_BYTES) != 0)
+        return fail(c, f, "refused: serialized by an FMU with another interface (GUID)");
+    if (memcmp(got.configuration, want.configuration, CONFIGURATION_BYTES) != 0)
+        return fail(c, f, "refused: serialized by a build of another configuration (units or "
+                    "parameter start values: configuration " FMU_CONFIGURATION_ID " here)");
+    if (memcmp(got.sizes, want.sizes, sizeof got.sizes) != 0)
+        return fail(c, f, "refused: the state sizes do not match this FMU");
+    memcpy(&s, bytes + sizeof got, sizeof s);
+    if (!valid_record(c, &s, f)) return fmi2Error;
     if (!shot) shot = (snapshot *)c->allocate(1, sizeof *shot);
     if (!shot) return fail(c, f, "out of memory");
-    shot->magic = SNAPSHOT_MAGIC;
-    shot->s = s;
+    fill_snapshot(shot, &s);
     *state = shot;
     return fmi2OK;
 }
@@ -702,15 +911,35 @@ fmi2Status fmi2CancelStep(fmi2Component component)
 /* ---------------------------------------------------------------- stepping */
 /* One fmi2DoStep performs at most this many samples (sample_time > 0): a step must end. */
 #define MAX_SAMPLES_PER_STEP 1e7
+/* ... and at most this many RK4 substeps in all (samples x substeps): 2^31, about 10 minutes
+   at the cost per substep measured in docs/fmu.md ("The work of one step"). */
+#define MAX_SUBSTEPS_PER_STEP 2147483648.0
 
-/* One sample Phi(x, u, T) on s; 0 (s untouched) when the result is not finite. */
-static int sample(model_state *s, double T)
+/* One sample Phi(x, u, T) on s; 0 (s untouched, the first non-finite value in why) when the
+   result is not finite. */
+static int sample(model_state *s, double T, char *why, size_t size)
 {
     double next[EOM_N_STATES];
     eom_update(s->p, s->d, s->x, s->u, T, next);
-    if (!finite_all(next, EOM_N_STATES)) return 0;
+    if (!all_finite(next, EOM_N_STATES, fmu_state_names, "the state after the step is not "
+                    "finite", why, size))
+        return 0;
     memcpy(s->x, next, sizeof next);
     return 1;
+}
+
+/* sample_time > 0: how many hits a step to end performs (those before end - 1e-9 Ts), -1 when
+   more than MAX_SAMPLES_PER_STEP. */
+static double hits_before(const model_state *s, double end)
+{
+    double ts = sample_time(s), limit = end - 1e-9 * ts, n;
+    if ((end - hit_time(s, s->next_hit)) / ts > MAX_SAMPLES_PER_STEP) return -1.0;
+    n = ceil((limit - hit_time(s, s->next_hit)) / ts);
+    if (!(n > 0.0)) n = 0.0;
+    /* the exact count of the loop in fmi2DoStep (the estimate may be off by rounding) */
+    while (n > 0.0 && !(hit_time(s, s->next_hit + n - 1.0) < limit)) n -= 1.0;
+    while (hit_time(s, s->next_hit + n) < limit) n += 1.0;
+    return n;
 }
 
 fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
@@ -719,8 +948,9 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
     instance *c = (instance *)component;
     const char *f = "fmi2DoStep";
     model_state s;
-    double ts, end, tolerance;
-    char why[256];
+    double ts, end, tolerance, samples, substeps, most;
+    double y[EOM_N_OUTPUTS];
+    char why[512];
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!allowed(c, f, STEP_COMPLETE)) return fmi2Error;
     s = c->s;
@@ -735,37 +965,59 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
                  "%.17g", tc, s.time);
         return fail(c, f, why);
     }
-    if (!finite_all(s.u, EOM_N_INPUTS)) {
+    if (!all_finite(s.u, EOM_N_INPUTS, fmu_input_names, "an input is not finite", why,
+                    sizeof why)) {
         c->s.phase = ERROR_STATE;
-        return fail(c, f, "an input is not finite (NaN or Inf): the step is refused, the state "
-                    "is kept");
+        strncat(why, ": the step is refused, the state is kept", sizeof why - strlen(why) - 1);
+        return fail(c, f, why);
     }
     end = tc + h;
     if (ts <= 0.0) {
-        if (h > 0.0 && !sample(&s, h)) goto non_finite;
+        /* one sample of substeps <= 10^6 (a parameter rule) substeps: within the work cap */
+        if (h > 0.0 && !sample(&s, h, why, sizeof why)) goto refused;
     } else {
         /* every hit t_start + j Ts in [tc, tc + h); one within 1e-9 Ts of tc + h is the next
-           step's; the inputs are those set at tc. A step must end: too many hits is refused. */
-        if ((end - hit_time(&s, s.next_hit)) / ts > MAX_SAMPLES_PER_STEP) {
+           step's; the inputs are those set at tc. A step must end: too many hits, or too many
+           substeps in all, is refused and changes nothing. */
+        samples = hits_before(&s, end);
+        if (samples < 0.0) {
             snprintf(why, sizeof why, "communicationStepSize = %.17g holds more than %.0f "
                      "samples of sample_time = %.17g: the step is refused", h,
                      MAX_SAMPLES_PER_STEP, ts);
             return fail(c, f, why);
         }
+        substeps = s.p[FMU_P_SUBSTEPS];
+        if (samples * substeps > MAX_SUBSTEPS_PER_STEP) {
+            most = floor(MAX_SUBSTEPS_PER_STEP / substeps);
+            snprintf(why, sizeof why, "communicationStepSize = %.17g holds %.0f samples of "
+                     "sample_time = %.17g with substeps = %.0f each: %.0f RK4 substeps, more "
+                     "than the %.0f one step may do (about 10 minutes): the step is refused; "
+                     "split it into steps of at most %.0f samples (%.17g s)", h, samples, ts,
+                     substeps, samples * substeps, MAX_SUBSTEPS_PER_STEP, most, most * ts);
+            return fail(c, f, why);
+        }
         while (hit_time(&s, s.next_hit) < end - 1e-9 * ts) {
             eom_outputs(s.p, s.d, s.x, s.u, s.held_outputs);
-            if (!sample(&s, ts)) goto non_finite;
+            if (!sample(&s, ts, why, sizeof why)) goto refused;
             s.next_hit += 1.0;
             s.holding = 1.0;
         }
+        if (!all_finite(s.held_outputs, EOM_N_OUTPUTS, fmu_output_names, "the held outputs "
+                        "after the step are not finite", why, sizeof why))
+            goto refused;
     }
+    /* what an importer reads next, g(x, u) with the inputs of the step, must be finite too */
+    eom_outputs(s.p, s.d, s.x, s.u, y);
+    if (!all_finite(y, EOM_N_OUTPUTS, fmu_output_names, "the outputs after the step are not "
+                    "finite", why, sizeof why))
+        goto refused;
     s.time = end;
     c->s = s;
     return fmi2OK;
-non_finite:
+refused:
     c->s.phase = ERROR_STATE;
-    return fail(c, f, "the state after the step is not finite: the step is refused, the state "
-                "is kept");
+    strncat(why, ": the step is refused, the state is kept", sizeof why - strlen(why) - 1);
+    return fail(c, f, why);
 }
 
 fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind kind, fmi2Status *value)
