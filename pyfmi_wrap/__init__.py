@@ -4,6 +4,7 @@ Config (the parameters, typed and checked), Block (one body over the FMU or the 
 core), simulate (a run as a structured
 array), plot (an overview figure), Batch (many bodies in one C loop), sweep (many runs on
 Dask)."""
+from pyfmi_wrap import gravity
 from pyfmi_wrap.batch import Batch
 from pyfmi_wrap.block import Block, Outputs
 from pyfmi_wrap.config import Config
@@ -11,4 +12,4 @@ from pyfmi_wrap.plots import plot
 from pyfmi_wrap.simulate import simulate, to_csv, to_dataframe
 from pyfmi_wrap.sweep import sweep
 
-__all__ = ["Batch", "Block", "Config", "Outputs", "plot", "simulate", "sweep", "to_csv", "to_dataframe"]
+__all__ = ["Batch", "gravity", "Block", "Config", "Outputs", "plot", "simulate", "sweep", "to_csv", "to_dataframe"]

@@ -15,6 +15,7 @@ import csv
 import hashlib
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -144,6 +145,13 @@ def _planet_xml(config, gm, j2):
 """
 
 
+def _plain(getter):
+    """A JSBSim matrix (the binding returns numpy.matrix) as a plain array."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PendingDeprecationWarning)
+        return np.array(getter(), dtype=float)
+
+
 class JSBSimBody:
     """One JSBSim run of a body given by our config (SI), with JSBSim's own WGS84/J2
     gravitation (gm = 0: no gravitation at all) and every integrator set to one scheme."""
@@ -216,12 +224,12 @@ class JSBSimBody:
 
     def inertia(self):
         """JSBSim's body-axis inertia tensor, kg·m²."""
-        return self.fdm.get_mass_balance().get_J() * KG_PER_SLUG * FT * FT
+        return _plain(self.fdm.get_mass_balance().get_J) * KG_PER_SLUG * FT * FT
 
     def state(self):
         fdm = self.fdm
         epa = fdm["position/epa-rad"]
-        C_bf = np.asarray(self.fdm.get_propagate().get_Tec2b())
+        C_bf = _plain(self.fdm.get_propagate().get_Tec2b)
         return {"time": self.steps * self.dt,
                 "X_ECEF": np.array([fdm[f"position/ecef-{k}-ft"] for k in "xyz"]) * FT,
                 "DCM_bi": C_bf @ dcm_ecef_from_eci(epa),
@@ -374,6 +382,12 @@ def sha256(path):
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+def _step_ticks(ax, steps):
+    from matplotlib.ticker import NullFormatter
+    ax.set_xticks(steps, [f"{s:g}" for s in steps])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
 def draw(csv_path, out_dir):
     """The figures, drawn from the CSV alone; each PNG records the CSV's SHA-256."""
     import matplotlib
@@ -396,8 +410,11 @@ def draw(csv_path, out_dir):
         for case in CASES:
             dts, peak = peaks(result[case], q)
             ax.loglog(dts, peak, "o-", label=f"{case} (slope {order(result[case], q):.2f})")
-            ax.loglog(dts, peak[-1] * (dts / dts[0]) ** 2 * (dts[0] / dts[-1]) ** 2, "k:",
-                      lw=0.8)
+            ax.loglog(dts, peak[-1] * (dts / dts[-1]) ** 2, "k:", lw=0.8)
+        if q == "position":
+            ax.loglog(dts, 0.5 * 9.79 * dts ** 2, "r--", lw=0.8,
+                      label="g dt^2/2 (JSBSim's AB2 start-up)")
+        _step_ticks(ax, dts)
         ax.set_xlabel("JSBSim dt (s)")
         ax.set_ylabel(f"max |block - JSBSim| ({units[q]})")
         ax.set_title(f"{q} (dotted: slope 2)")
@@ -426,6 +443,7 @@ def draw(csv_path, out_dir):
     for name in LOOPS:
         steps, peak = peaks(result[name], "position")
         ax.loglog(steps, peak, "o-", label=f"{name} (slope {order(result[name], 'position'):.2f})")
+    _step_ticks(ax, steps)
     ax.set_xlabel("block communication step (s)")
     ax.set_ylabel("max position difference (m)")
     ax.set_title(f"Gravity loop: force held vs midpoint (JSBSim dt={LOOP_DT:g})")
