@@ -46,7 +46,15 @@ GRAVITY_FLIGHT = dict(BODY, initial_location=[45.0, 7.0, 10000.0],
 TUMBLE = dict(BODY, initial_location=[-30.0, -60.0, 5000.0],
               initial_velocity=[40.0, -5.0, 3.0], initial_euler=[-0.5, 0.4, 2.5],
               initial_body_rates=[0.6, -0.4, 0.5])
-CASES = {"gravity": (GRAVITY_FLIGHT, True), "tumble": (TUMBLE, False)}
+# (3) constant body-axis force and moment (a thrust and a torque), no gravitation, and a
+# celestial longitude of Greenwich that is not 0
+POWERED = dict(BODY, initial_location=[60.0, 100.0, 2000.0],
+               initial_velocity=[80.0, 0.0, -5.0], initial_euler=[0.1, 0.3, -2.0],
+               initial_body_rates=[0.3, 0.2, -0.25], celestial_longitude_greenwich=12.0)
+POWERED_INPUTS = {"F": [3.0, -1.5, 2.0], "M": [0.05, -0.08, 0.03]}
+# case -> (config, gravitation in the loop, constant inputs)
+CASES = {"gravity": (GRAVITY_FLIGHT, True, None), "tumble": (TUMBLE, False, None),
+         "powered": (POWERED, False, POWERED_INPUTS)}
 
 WGS84_FLATTENING = 1.0 / 298.257223563
 # 'no gravitation' for JSBSim: GM = 0 makes it divide by zero (orbital elements), so a GM
@@ -100,6 +108,19 @@ def rotation_angle(A, B):
 
 
 # ------------------------------------------------------------------ JSBSim
+def _external():
+    """A force and a moment along each body axis, at the CG (magnitudes set at run time)."""
+    text = ""
+    for k in "xyz":
+        d = " ".join(f"<{a}>{int(a == k)}</{a}>" for a in "xyz")
+        text += (f'    <force name="f{k}" frame="BODY" unit="LBS">\n'
+                 f'      <location unit="FT"> <x>0</x> <y>0</y> <z>0</z> </location>\n'
+                 f'      <direction> {d} </direction>\n    </force>\n'
+                 f'    <moment name="m{k}" frame="BODY" unit="LBSFT">\n'
+                 f'      <direction> {d} </direction>\n    </moment>\n')
+    return text
+
+
 def _aircraft_xml(inertia_kgm2, mass_kg):
     """A bare rigid body: no aerodynamics, no propulsion, no contacts; CG at the origin.
     JSBSim's body-axis tensor is [[ixx, -ixy, ixz], [-ixy, iyy, -iyz], [ixz, -iyz, izz]]
@@ -123,6 +144,8 @@ def _aircraft_xml(inertia_kgm2, mass_kg):
     <location name="CG" unit="FT"> <x>0</x> <y>0</y> <z>0</z> </location>
   </mass_balance>
   <ground_reactions/>
+  <external_reactions>
+{_external()}  </external_reactions>
   <propulsion/>
   <aerodynamics> <axis name="DRAG"/> </aerodynamics>
 </fdm_config>
@@ -157,7 +180,7 @@ class JSBSimBody:
     gravitation (gm = 0: no gravitation at all) and every integrator set to one scheme."""
 
     def __init__(self, config, dt, *, scheme="ab2", gm=gravity.GM, j2=gravity.J2,
-                 planet_file=True):
+                 planet_file=True, inputs=None):
         import jsbsim
         self.version = jsbsim.__version__
         self.folder = tempfile.TemporaryDirectory(prefix="eom6dof-jsbsim-")
@@ -181,6 +204,19 @@ class JSBSimBody:
         self._set_scheme(scheme)
         self._initial_conditions()
         self._set_scheme(scheme)
+        if inputs:
+            self.apply(**inputs)
+
+    def apply(self, F=(0.0, 0.0, 0.0), M=(0.0, 0.0, 0.0)):
+        """A body-axis force (N) and moment (N·m), held. The force is scaled by JSBSim's own
+        mass so that its acceleration is F/m exactly; the moment by our kg·m² -> slug·ft²
+        factor, the one the inertia was written with, so that J⁻¹M is ours exactly."""
+        fdm, m = self.fdm, float(self.config["initial_mass"])
+        for k, f, mo in zip("xyz", F, M):
+            fdm[f"external_reactions/f{k}/magnitude"] = f / (m * FT) * fdm["inertia/mass-slugs"]
+            fdm[f"external_reactions/m{k}/magnitude-lbsft"] = mo / (KG_PER_SLUG * FT * FT)
+        if not self.fdm.run_ic():
+            raise RuntimeError("JSBSim refused the initial conditions")
 
     def _set_scheme(self, scheme):
         for p in INTEGRATOR_PROPERTIES:
@@ -230,12 +266,17 @@ class JSBSimBody:
         fdm = self.fdm
         epa = fdm["position/epa-rad"]
         C_bf = _plain(self.fdm.get_propagate().get_Tec2b)
+        # JSBSim's ECI axes are ECEF at t = 0; ours are turned by the celestial longitude
+        lg0 = np.radians(float(self.config.get("celestial_longitude_greenwich", 0.0)))
         return {"time": self.steps * self.dt,
                 "X_ECEF": np.array([fdm[f"position/ecef-{k}-ft"] for k in "xyz"]) * FT,
-                "DCM_bi": C_bf @ dcm_ecef_from_eci(epa),
+                "DCM_bi": C_bf @ dcm_ecef_from_eci(epa + lg0),
                 "DCM_bf": C_bf,
                 "wb": np.array([fdm[f"velocities/{k}i-rad_sec"] for k in "pqr"]),
-                "Vb": np.array([fdm[f"velocities/{k}-fps"] for k in "uvw"]) * FT}
+                "Vb": np.array([fdm[f"velocities/{k}-fps"] for k in "uvw"]) * FT,
+                # the derivatives at this state: d(wb)/dt and d(Vb)/dt (body axes)
+                "dwb": np.array([fdm[f"accelerations/{k}idot-rad_sec2"] for k in "pqr"]),
+                "Ab": np.array([fdm[f"accelerations/{k}dot-ft_sec2"] for k in "uvw"]) * FT}
 
     def advance_to(self, t):
         n = int(round(t / self.dt))
@@ -249,9 +290,11 @@ class JSBSimBody:
 
 
 # ------------------------------------------------------------------ the block
-def block_run(config, stop_time, *, with_gravity, step=0.01, substeps=10, lead=0.5):
+def block_run(config, stop_time, *, with_gravity, step=0.01, substeps=10, lead=0.5,
+              inputs=None):
     """Our block through the in-process C core: outputs every ``step`` (a structured array).
-    with_gravity closes the loop with gravity.body_force, evaluated lead·step ahead.
+    with_gravity closes the loop with gravity.body_force, evaluated lead·step ahead; inputs
+    (a dict of F, M) are held for the whole flight.
 
     The loop is driven here rather than by simulate(): its callable sees the outputs of the
     previous communication point's state (one whole step late, docs/validation.md), which
@@ -264,6 +307,7 @@ def block_run(config, stop_time, *, with_gravity, step=0.01, substeps=10, lead=0
     result = np.zeros(len(grid), dtype=RESULT_DTYPE)
     flat = result.view(float).reshape(len(grid), -1)
     with Block(cfg, backend="core", step=step) as body:
+        body.set_inputs(**(inputs or {}))
         for k, t in enumerate(grid):
             if with_gravity:
                 body.set_inputs(F=gravity.body_force(body.outputs, mass, lead=lead * step,
@@ -279,7 +323,8 @@ def _row(result, k):
     vec = lambda n: np.array([r[f"{n}[{i}]"] for i in (1, 2, 3)])
     mat = lambda n: np.array([[r[f"{n}[{i},{j}]"] for j in (1, 2, 3)] for i in (1, 2, 3)])
     return {"time": float(r["time"]), "X_ECEF": vec("X_ECEF"), "DCM_bi": mat("DCM_bi"),
-            "DCM_bf": mat("DCM_be") @ mat("DCM_ef"), "wb": vec("wb"), "Vb": vec("Vb")}
+            "DCM_bf": mat("DCM_be") @ mat("DCM_ef"), "wb": vec("wb"), "Vb": vec("Vb"),
+            "dwb": vec("dwb"), "Ab": vec("Ab")}
 
 
 def differences(ours, theirs):
@@ -292,10 +337,12 @@ def differences(ours, theirs):
 def compare(case, dt, stop_time, *, sample=1.0, scheme="ab2", block=None, **block_options):
     """Differences block − JSBSim every ``sample`` seconds: a list of dicts (time, position m,
     attitude rad, rates rad/s, velocity m/s)."""
-    config, with_gravity = CASES[case]
+    config, with_gravity, inputs = CASES[case]
     if block is None:
-        block = block_run(config, stop_time, with_gravity=with_gravity, **block_options)
-    body = JSBSimBody(config, dt, scheme=scheme, gm=gravity.GM if with_gravity else NO_GM)
+        block = block_run(config, stop_time, with_gravity=with_gravity, inputs=inputs,
+                          **block_options)
+    body = JSBSimBody(config, dt, scheme=scheme, gm=gravity.GM if with_gravity else NO_GM,
+                      inputs=inputs)
     try:
         times = np.arange(0.0, stop_time + 1e-9, sample)
         step = block["time"][1] - block["time"][0]
@@ -315,7 +362,8 @@ SAMPLE = 2.0
 DTS = (0.04, 0.02, 0.01, 0.005, 0.0025)        # JSBSim steps
 SCHEME = "ab2"
 # the block: RK4 substeps of 1.25 ms; the gravity loop closed every 2.5 ms (midpoint force)
-BLOCK = {"gravity": dict(step=0.0025, substeps=2), "tumble": dict(step=0.01, substeps=8)}
+BLOCK = {"gravity": dict(step=0.0025, substeps=2), "tumble": dict(step=0.01, substeps=8),
+         "powered": dict(step=0.01, substeps=8)}
 LOOP_STEPS = (0.01, 0.005, 0.0025)             # the closed-loop study: block steps ...
 LOOP_DT = 0.0025                               # ... against JSBSim at this step
 LOOPS = {"loop-held": 0.0, "loop-midpoint": 0.5}  # lead, in steps
@@ -327,8 +375,9 @@ def study(stop_time=STOP_TIME, dts=DTS, scheme=SCHEME):
     run once per case); "loop-held"/"loop-midpoint" over the block's step in LOOP_STEPS with
     the force held from the step's start / evaluated at the predicted mid-step pose."""
     out = {}
-    for case, (config, with_gravity) in CASES.items():
-        block = block_run(config, stop_time, with_gravity=with_gravity, **BLOCK[case])
+    for case, (config, with_gravity, inputs) in CASES.items():
+        block = block_run(config, stop_time, with_gravity=with_gravity, inputs=inputs,
+                          **BLOCK[case])
         out[case] = {dt: compare(case, dt, stop_time, sample=SAMPLE, scheme=scheme, block=block)
                      for dt in dts}
     for name, lead in LOOPS.items():
@@ -424,7 +473,7 @@ def draw(csv_path, out_dir):
                  "Adams-Bashforth 2")
     save(fig, "validation_convergence.png")
 
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7), sharex=True)
+    fig, axes = plt.subplots(len(CASES), 3, figsize=(13, 3.4 * len(CASES)), sharex=True)
     for row, case in zip(axes, CASES):
         for ax, q in zip(row, QUANTITIES):
             for dt in sorted(result[case]):

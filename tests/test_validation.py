@@ -124,22 +124,28 @@ def test_bad_input_is_refused(call, message):
 @pytest.mark.parametrize("case", list(v.CASES))
 def test_both_start_from_the_same_state(case):
     """The ic/ mapping (geodetic position, Euler angles, body velocity, NED-relative rates
-    turned into JSBSim's ECEF-relative ones) and the inertia tensor, checked at t = 0."""
-    config, with_gravity = v.CASES[case]
-    body = v.JSBSimBody(config, 0.01, gm=gravity.GM if with_gravity else v.NO_GM)
+    turned into JSBSim's ECEF-relative ones) and the inertia tensor, checked at t = 0; and the
+    equations themselves: both engines' derivatives at that state (the body acceleration
+    relative to the planet, Vb', with its Coriolis and centrifugal terms, and the inertial
+    angular acceleration with the full tensor), before any integration."""
+    config, with_gravity, inputs = v.CASES[case]
+    body = v.JSBSimBody(config, 0.01, gm=gravity.GM if with_gravity else v.NO_GM,
+                        inputs=inputs)
     try:
         theirs, J = body.state(), body.inertia()
         assert [body.fdm[p] for p in v.INTEGRATOR_PROPERTIES] == [3.0] * 4  # AB2 everywhere
     finally:
         body.close()
-    with Block(config, backend="core") as blk:
-        ours = v._row(v.block_run(config, 0.01, with_gravity=False, step=0.01), 0)
+    ours = v._row(v.block_run(config, 0.01, with_gravity=with_gravity, inputs=inputs,
+                              step=0.01, lead=0.0), 0)  # the force at this very state
     d = v.differences(ours, theirs)
     assert d["position"] < 1e-3           # m
     assert d["attitude"] < 1e-9           # rad
     assert d["rates"] < 1e-12             # rad/s (inertial body rates)
     assert d["velocity"] < 1e-9           # m/s
     assert np.abs(J - np.array(v.INERTIA)).max() < 1e-12 * np.abs(J).max()
+    for k in ("Ab", "dwb"):
+        assert np.linalg.norm(ours[k] - theirs[k]) < 1e-12 * np.linalg.norm(theirs[k]), k
 
 
 @pytest.fixture(scope="module")
@@ -151,7 +157,8 @@ def study(tmp_path_factory):
 
 # the bounds of docs/validation.md (max over 120 s, JSBSim at dt = 0.0025 s, AB2)
 BOUNDS = {"gravity": {"position": 2e-3, "attitude": 5e-6, "rates": 1e-7},
-          "tumble": {"position": 5e-5, "attitude": 2e-4, "rates": 2e-5}}
+          "tumble": {"position": 5e-5, "attitude": 2e-4, "rates": 2e-5},
+          "powered": {"position": 4e-3, "attitude": 7e-5, "rates": 2.5e-6}}
 
 
 @pytest.mark.parametrize("case", list(v.CASES))
@@ -165,6 +172,10 @@ def test_differences_within_the_stated_bounds(study, case):
 def test_attitude_and_rates_converge_as_jsbsims_second_order(study, case):
     for q in ("attitude", "rates"):
         assert 1.9 < v.order(study[0][case], q) < 2.1, q
+
+
+def test_powered_position_converges_as_jsbsims_second_order(study):
+    assert 1.9 < v.order(study[0]["powered"], "position") < 2.1
 
 
 def test_position_difference_is_jsbsims_start_up_step(study):
