@@ -203,8 +203,8 @@ def test_closed_loop_force_held_is_first_order_midpoint_second(study):
 
 def test_committed_figures_show_the_current_data(study):
     """The committed CSV equals the study re-run now (JSBSim and the block are deterministic;
-    the tolerance covers another platform's rounding), and every committed PNG records the
-    SHA-256 of the committed CSV it was drawn from."""
+    the tolerance, 1e-6 relative, covers another platform's rounding), and every committed PNG
+    records the SHA-256 of the committed CSV it was drawn from."""
     from PIL import Image
     committed = FIGURES / "validation_data.csv"
     with open(committed, newline="") as f:
@@ -212,10 +212,14 @@ def test_committed_figures_show_the_current_data(study):
     with open(study[1], newline="") as f:
         new = list(csv.reader(f))
     assert old[0] == new[0] and len(old) == len(new)
+    # positions carry the rounding drift of ECEF/ECI coordinates (~1e-5 m over a flight), which
+    # another build of JSBSim may round differently: 1e-5 m absolute for them
+    atol = np.array([{"time": 0.0, "position": 1e-5, "velocity": 1e-6}.get(n, 1e-12)
+                     for n in old[0][2:]])
     for a, b in zip(old[1:], new[1:]):
         assert a[:2] == b[:2]
-        assert np.allclose([float(x) for x in a[2:]], [float(x) for x in b[2:]],
-                           rtol=1e-6, atol=1e-12), (a, b)
+        x, y = np.array(a[2:], dtype=float), np.array(b[2:], dtype=float)
+        assert np.all(np.abs(x - y) <= atol + 1e-6 * np.abs(y)), (a, b)
     digest = v.sha256(committed)
     for png in study[2]:
         with Image.open(FIGURES / png.name) as im:
