@@ -528,3 +528,36 @@ def test_caveats_are_documented_verbatim():
     for p, name in MAPPED:
         assert f"| `{p.name}` | `{name}` |" in doc
     assert {p.name for p in PARAMETERS if not p.simulink} == {"substeps", "sample_time"}
+
+
+# --- hostile mask values and names (issue 15) -------------------------------------------------
+
+@pytest.mark.parametrize("text", ["ones(3,0)*ones(0,3)", "zeros(2,0)*ones(0,1)"])
+def test_a_product_over_an_empty_inner_dimension_is_refused(text):
+    with pytest.raises(LiteralError, match="empty inner dimension"):
+        evaluate(text)
+
+
+@pytest.mark.parametrize("text", ["eye(1e300,0)", "zeros(0,1e300)'", "ones(1e300,0)",
+                                  "[zeros(0,1e300); zeros(0,1e300)]", "ones(200,1)*ones(1,200)",
+                                  "[ones(16,16) ones(16,16)]"])
+def test_matrix_sizes_are_bounded_before_building(text):
+    start = time.monotonic()
+    with pytest.raises(LiteralError, match="larger than any parameter of the block"):
+        evaluate(text)
+    assert time.monotonic() - start < 1.0
+
+
+@pytest.mark.parametrize("text", ["\u0661", "\uff11", "1\u0660", "[1 \u0662 3]"])
+def test_only_ascii_numerals_are_numbers(text):
+    with pytest.raises(LiteralError, match="unexpected"):
+        evaluate(text)
+
+
+def test_an_empty_product_in_a_mask_is_a_clear_error_on_the_command_line(tmp_path, capsys):
+    path = write(tmp_path, "m.mdl", mdl_model("m", mdl_block(
+        "B", mask_of(inertia_e="ones(3,0)*ones(0,3)"))))
+    with pytest.raises(ValueError, match="inertia_e = 'ones.*empty inner dimension"):
+        import_block(path)
+    assert build.main(["simulink-import", str(path), "--out", str(tmp_path / "c.json")]) == 2
+    assert "empty inner dimension" in capsys.readouterr().err

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 MAX_LENGTH = 10_000   # characters of one expression
 MAX_DEPTH = 50        # nesting of parentheses, brackets and unary operators
-MAX_ELEMENTS = 256    # elements of any intermediate matrix (ours have at most 9)
+MAX_ELEMENTS = 256    # elements, rows or columns of any intermediate matrix (ours have 9)
 
 CONSTANTS = {"pi": math.pi, "Inf": math.inf, "inf": math.inf, "NaN": math.nan, "nan": math.nan,
              "eps": 2.0 ** -52}
@@ -63,12 +63,13 @@ def _number(v) -> str:
 
 # --- tokens -------------------------------------------------------------------------------
 
+# ASCII only, as MATLAB reads numbers: Python's \d would take '١' (ARABIC-INDIC ONE) for 1
 _TOKEN = re.compile(r"""
     (?P<space>[ \t]+)
   | (?P<number>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)
   | (?P<name>[A-Za-z_]\w*)
   | (?P<op>\.\*|\./|\.\^|\.'|[-+*/^'()\[\],;\n])
-""", re.VERBOSE)
+""", re.VERBOSE | re.ASCII)
 
 
 @dataclass(frozen=True)
@@ -99,7 +100,8 @@ def _tokens(text: str) -> list:
 # --- arithmetic ---------------------------------------------------------------------------
 
 def _check_size(rows, cols):
-    if rows * cols > MAX_ELEMENTS:
+    """Called before a matrix is built: an empty eye(1e300, 0) would still loop 1e300 times."""
+    if rows > MAX_ELEMENTS or cols > MAX_ELEMENTS or rows * cols > MAX_ELEMENTS:
         raise LiteralError(f"a {rows}x{cols} matrix is larger than any parameter of the block")
 
 
@@ -133,6 +135,10 @@ def _product(a: Matrix, b: Matrix) -> Matrix:
         return _elementwise(a, b, lambda x, y: x * y, "product")
     if a.cols != b.rows:
         raise LiteralError(f"matrix product of a {a.rows}x{a.cols} and a {b.rows}x{b.cols}")
+    if a.cols == 0:
+        raise LiteralError(f"matrix product of a {a.rows}x0 and a 0x{b.cols} (an empty inner "
+                           "dimension) is not evaluated")
+    _check_size(a.rows, b.cols)
     data = []
     for i in range(a.rows):
         for j in range(b.cols):
@@ -182,16 +188,16 @@ def _concatenate(rows: list) -> Matrix:
         if any(m.rows != height for m in row):
             raise LiteralError("horizontal concatenation of matrices of different heights")
         width = sum(m.cols for m in row)
+        _check_size(height, width)
         data = tuple(m.at(i, j) for i in range(height) for m in row for j in range(m.cols))
         stacked.append(Matrix(height, width, data))
     if not stacked:
         return Matrix(0, 0, ())
     if any(m.cols != stacked[0].cols for m in stacked):
         raise LiteralError("vertical concatenation of rows of different lengths")
-    m = Matrix(sum(m.rows for m in stacked), stacked[0].cols,
-               tuple(x for m in stacked for x in m.data))
-    _check_size(m.rows, m.cols)
-    return m
+    height = sum(m.rows for m in stacked)
+    _check_size(height, stacked[0].cols)
+    return Matrix(height, stacked[0].cols, tuple(x for m in stacked for x in m.data))
 
 
 def _size_argument(m: Matrix, fn: str) -> int:
