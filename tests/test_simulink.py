@@ -561,3 +561,45 @@ def test_an_empty_product_in_a_mask_is_a_clear_error_on_the_command_line(tmp_pat
         import_block(path)
     assert build.main(["simulink-import", str(path), "--out", str(tmp_path / "c.json")]) == 2
     assert "empty inner dimension" in capsys.readouterr().err
+
+
+def test_a_fifo_is_refused_not_waited_on(tmp_path):
+    import os
+    import threading
+    fifo = tmp_path / "m.mdl"
+    os.mkfifo(fifo)
+    outcome = []
+
+    def read():
+        try:
+            import_block(fifo)
+        except ModelFileError as e:
+            outcome.append(str(e))
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    reader.join(5.0)
+    if reader.is_alive():  # let the blocked open() return before failing
+        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+    assert outcome and "not a regular file" in outcome[0]
+
+
+def test_names_are_echoed_with_control_characters_escaped(tmp_path, capsys):
+    name = "EOM\x1b]0;owned\x07\x1b[2J"
+    path = write(tmp_path, "m.mdl", mdl_model("m", mdl_block(name, mask_of(mass_e="3"))))
+    with pytest.raises(ValueError) as e:
+        import_block(path)
+    assert "\x1b" not in str(e.value) and "\x07" not in str(e.value)
+    assert r"m/EOM\x1b]0;owned\x07\x1b[2J" in str(e.value)
+    path = write(tmp_path, "ok.mdl", mdl_model("m", mdl_block(name, mask_of())))
+    assert build.main(["simulink-import", str(path), "--out", str(tmp_path / "c.json")]) == 0
+    assert "\x1b" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("field", ["mass_0", "units", "mtype"])
+def test_a_huge_mask_value_is_shortened_in_the_message(tmp_path, field):
+    path = write(tmp_path, "m.mdl", mdl_model("m", mdl_block("B", mask_of(**{
+        field: "x" * 2 ** 20}))))
+    with pytest.raises(ValueError) as e:
+        import_block(path)
+    assert len(str(e.value)) < 400 and f"{field} = 'xxxx" in str(e.value)
+    assert "... (1048576 characters)" in str(e.value)

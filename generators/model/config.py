@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+import reprlib
 from pathlib import Path
 
 from generators.model import rules
@@ -14,8 +15,47 @@ from generators.model.variables import (BY_NAME, PARAMETERS, UNIT_SYSTEMS, defau
                                         flatten_config)
 
 
+SHOWN = 80  # characters of a value an error message quotes: a 1 MiB value is not a message
+
+
 class ConfigError(ValueError):
     """A configuration that breaks a rule; the message is one readable line."""
+
+
+def _integer(v: int) -> str:
+    try:
+        text = str(v)
+    except ValueError:  # more digits than Python converts to text (4300)
+        return f"an integer of about {round(v.bit_length() * math.log10(2))} digits"
+    return text if len(text) <= SHOWN else f"{text[:20]}... ({len(text)} digits)"
+
+
+class _Short(reprlib.Repr):
+    """repr bounded before it is built: nesting, list lengths, and integers of any size."""
+
+    def __init__(self):
+        super().__init__()
+        self.maxlevel, self.maxlist, self.maxdict = 3, 9, 4
+        self.maxstring = self.maxother = SHOWN
+
+    def repr_int(self, x, level):
+        return _integer(x)
+
+
+_SHORT = _Short()
+
+
+def shown(value) -> str:
+    """A value as a message quotes it: repr (control characters escaped, so a name cannot
+    drive the terminal), at most about SHOWN characters, with the full length when cut."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return _integer(value)
+    if isinstance(value, str):
+        if len(value) <= SHOWN:
+            return repr(value)
+        return f"{value[:SHOWN]!r}... ({len(value)} characters)"
+    text = _SHORT.repr(value)
+    return text if len(text) <= SHOWN else f"{text[:SHOWN]}..."
 
 
 def _shape_error(p, value):

@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 
 from generators.generate import BUILD
-from generators.model.config import ConfigError
+from generators.model.config import ConfigError, shown
 from generators.model.variables import SIMULINK_BLOCK
 from generators.simulink.mask import CannotImport, Imported, config_from_mask
 from generators.simulink.model_files import display, read_instances
@@ -22,7 +22,7 @@ def choose(model_file, model: str, instances: list, block: str | None):
     if not instances:
         raise ValueError(f"{model_file}: no instance of the library block "
                          f"'{display(SIMULINK_BLOCK)}'")
-    listed = ", ".join(repr(display(i.path)) for i in instances)
+    listed = ", ".join(shown(display(i.path)) for i in instances)
     if block is None:
         if len(instances) > 1:
             raise ValueError(f"{model_file} holds {len(instances)} instances of the block; "
@@ -32,7 +32,7 @@ def choose(model_file, model: str, instances: list, block: str | None):
     for i in instances:
         if display(i.path) in wanted:
             return i
-    raise ValueError(f"{model_file}: no instance of the block at {block!r} (instances: "
+    raise ValueError(f"{model_file}: no instance of the block at {shown(block)} (instances: "
                      f"{listed})")
 
 
@@ -40,7 +40,7 @@ def import_block(model_file, block: str | None = None) -> tuple[str, Imported]:
     """(the instance's path, its configuration) from a model file."""
     model, instances = read_instances(model_file)
     instance = choose(model_file, model, instances, block)
-    where = f"{model_file}: block '{display(instance.path)}'"
+    where = f"{model_file}: block {shown(display(instance.path))}"
     try:
         return instance.path, config_from_mask(instance.parameters)
     except CannotImport as e:
@@ -64,5 +64,5 @@ def main(args) -> int:
     out.write_text("{\n" + ",\n".join(rows) + "\n}\n")
     for note in imported.notes:
         print(f"note: {note}")
-    print(f"wrote {out} from '{display(path)}'")
+    print(f"wrote {out} from {shown(display(path))}")
     return 0

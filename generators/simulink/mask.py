@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from generators.model.config import complete
+from generators.model.config import complete, shown
 from generators.model.variables import BY_NAME, UNIT_SYSTEMS
 from generators.simulink import FOOT, MAPPED, PINNED, UNMAPPED, WGS84_PLANET
 from generators.simulink.matlab_literals import LiteralError, WorkspaceName, evaluate, literal
@@ -46,7 +46,7 @@ def _pinned(mask: dict, problems: list) -> bool:
         elif got is None:
             problems.append(f"{name} is missing (must be {want!r}: {why})")
         else:
-            problems.append(f"{name} = {got!r} (only {want!r} is imported: {why})")
+            problems.append(f"{name} = {shown(got)} (only {want!r} is imported: {why})")
     return wgs84
 
 
@@ -56,10 +56,10 @@ def _units(text, problems: list):
     if text is None:
         problems.append("units is missing")
     elif "kts" in text:
-        problems.append(f"units = {text!r} is not offered (knots; only "
+        problems.append(f"units = {shown(text)} is not offered (knots; only "
                         f"{' or '.join(map(repr, UNIT_SYSTEMS))})")
     else:
-        problems.append(f"units = {text!r} is not one of {', '.join(map(repr, UNIT_SYSTEMS))}")
+        problems.append(f"units = {shown(text)} is not one of {', '.join(map(repr, UNIT_SYSTEMS))}")
     return None
 
 
@@ -79,15 +79,15 @@ def _number(p, name: str, text, problems: list):
     try:
         m = evaluate(text)
     except WorkspaceName as e:
-        problems.append(f"{name} = {text!r}: {e}")
+        problems.append(f"{name} = {shown(text)}: {e}")
         return None
     except LiteralError as e:
-        problems.append(f"{name} = {text!r} cannot be evaluated ({e})")
+        problems.append(f"{name} = {shown(text)} cannot be evaluated ({e})")
         return None
     value = _shaped(p, m)
     if value is None:
         want = {(): "1x1", (3,): "1x3 or 3x1", (3, 3): "3x3"}[p.shape]
-        problems.append(f"{name} = {text!r} is {m.rows}x{m.cols}, not {want}")
+        problems.append(f"{name} = {shown(text)} is {m.rows}x{m.cols}, not {want}")
     return value
 
 
@@ -95,8 +95,8 @@ def _wgs84(units: str) -> tuple[dict, str]:
     values = {n: BY_NAME[n].default for n in WGS84_PLANET}
     if units != UNIT_SYSTEMS[0]:
         values["equatorial_radius"] /= FOOT
-    shown = ", ".join(f"{BY_NAME[n].simulink} = {values[n]!r}" for n in WGS84_PLANET)
-    return values, (f"ptype = 'Earth (WGS84)': the WGS84 planet is used ({shown}); the "
+    planet = ", ".join(f"{BY_NAME[n].simulink} = {values[n]!r}" for n in WGS84_PLANET)
+    return values, (f"ptype = 'Earth (WGS84)': the WGS84 planet is used ({planet}); the "
                     "block's own R, F and w_E are ignored, as Simulink ignores them")
 
 

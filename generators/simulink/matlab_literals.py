@@ -13,6 +13,8 @@ import math
 import re
 from dataclasses import dataclass
 
+from generators.model.config import shown
+
 MAX_LENGTH = 10_000   # characters of one expression
 MAX_DEPTH = 50        # nesting of parentheses, brackets and unary operators
 MAX_ELEMENTS = 256    # elements, rows or columns of any intermediate matrix (ours have 9)
@@ -268,7 +270,7 @@ class _Parser:
     def parse(self) -> Matrix:
         value = self.additive()
         if self.tok.kind != "end":
-            raise LiteralError(f"unexpected {self.tok.text!r} at character {self.tok.at + 1}")
+            raise LiteralError(f"unexpected {shown(self.tok.text)} at character {self.tok.at + 1}")
         return value
 
     def additive(self) -> Matrix:
@@ -359,7 +361,7 @@ class _Parser:
             return _filled(t.text, [])
         if t.text in CONSTANTS:
             return scalar(CONSTANTS[t.text])
-        raise WorkspaceName(f"{t.text!r} is a MATLAB variable or function; its value is not "
+        raise WorkspaceName(f"{shown(t.text)} is a MATLAB variable or function; its value is not "
                             "in the model file")
 
     def bracket(self) -> Matrix:
@@ -384,7 +386,7 @@ class _Parser:
             if self.tok.kind == "end":
                 raise LiteralError("'[' is never closed")
             if self.tok.text not in (",", ";", "\n", "]") and not self.element_break():
-                raise LiteralError(f"unexpected {self.tok.text!r} at character "
+                raise LiteralError(f"unexpected {shown(self.tok.text)} at character "
                                    f"{self.tok.at + 1}")
         rows.append(row)
         self.brackets.pop()

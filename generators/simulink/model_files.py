@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import io
 import lzma
+import os
 import re
+import stat
 import zipfile
 import zlib
 from dataclasses import dataclass
@@ -25,6 +27,7 @@ from xml.etree.ElementTree import ParseError
 import defusedxml
 import defusedxml.ElementTree as SafeET
 
+from generators.model.config import shown
 from generators.model.variables import SIMULINK_BLOCK
 from generators.simulink import mdl_classic
 
@@ -72,16 +75,9 @@ def read_instances(path) -> tuple[str, list]:
     """(model name, every instance of the library block in the file, in file order)."""
     path = Path(path)
     try:
-        size = path.stat().st_size
-        if size > MAX_FILE:
-            raise ModelFileError(f"{path}: {size} bytes is more than the {MAX_FILE} a model "
-                                 "file may have")
-        with open(path, "rb") as f:
-            data = f.read(MAX_FILE + 1)
+        data = _read_regular_file(path)
     except OSError as e:
         raise ModelFileError(f"cannot read model {path}: {e.strerror}") from None
-    if len(data) > MAX_FILE:
-        raise ModelFileError(f"{path}: more than {MAX_FILE} bytes")
     reader = _Reader(path)
     if data[:4] == b"PK\x03\x04" or path.suffix.lower() == ".slx":
         return reader.from_parts(reader.zip_parts(data))
@@ -89,6 +85,23 @@ def read_instances(path) -> tuple[str, list]:
     if OPC_PACKAGE in text[:65536]:
         return reader.from_parts(reader.text_parts(text))
     return reader.from_classic(text)
+
+
+def _read_regular_file(path: Path) -> bytes:
+    """The file's bytes; a FIFO or a device is refused, not waited on: it is opened without
+    blocking and checked on the open descriptor (no window for a swap after a stat)."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    with os.fdopen(fd, "rb") as f:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise ModelFileError(f"{path}: not a regular file (a model is a .slx or .mdl file)")
+        if info.st_size > MAX_FILE:
+            raise ModelFileError(f"{path}: {info.st_size} bytes is more than the {MAX_FILE} a "
+                                 "model file may have")
+        data = f.read(MAX_FILE + 1)
+    if len(data) > MAX_FILE:
+        raise ModelFileError(f"{path}: more than {MAX_FILE} bytes")
+    return data
 
 
 def _decode(data: bytes) -> str:
@@ -111,7 +124,7 @@ class _Reader:
         parts = PurePosixPath(name).parts
         if (not name or "\\" in name or "\0" in name or name.startswith("/")
                 or ":" in (parts[0] if parts else "") or ".." in parts):
-            raise self.error(f"the member name {name!r} points outside the package "
+            raise self.error(f"the member name {shown(name)} points outside the package "
                              "(refused: a model file never needs that)")
 
     def count(self, name: str, size: int) -> None:
@@ -216,7 +229,7 @@ class _Reader:
         if ref is None:
             return element
         if not SYSTEM_REF.fullmatch(ref):
-            raise self.error(f"the system reference {ref!r} is not a system name")
+            raise self.error(f"the system reference {shown(ref)} is not a system name")
         if ref in refs:
             raise self.error(f"the system {ref} contains itself")
         if ref in self.systems:
