@@ -113,3 +113,75 @@ def test_headers_say_what_generated_them_and_the_arithmetic_caveat(target, needl
     import re
     assert re.search(r'"initial_mass":\W*1\.25', text)  # the configuration, however wrapped
     assert needle in " ".join(text.split())
+
+
+# --- hostile configurations (issue 15) -------------------------------------------------------
+
+QUOTED = [
+    ({"full_mass": -1.0}, "empty_mass = 0.5 must be < full_mass = -1.0"),
+    ({"empty_mass": 3.0, "full_mass": 2.0}, "empty_mass = 3.0 must be < full_mass = 2.0"),
+    ({"initial_location": [1.0, 2.0, "1000"]}, "initial_location[3] = '1000': must be a number"),
+    ({"empty_inertia": [[1, 0, 0], [0, None, 0], [0, 0, 1]]},
+     "empty_inertia[2,2] = None: must be a number"),
+    ({"initial_mass": 10**400}, "initial_mass = 10000000000000000000... (401 digits): must be "
+                                "a finite number"),
+    ({"substeps": -10**400}, "substeps = -1000000000000000000... (402 digits): must be a "
+                             "finite number"),
+    ({"initial_velocity": [0, 10**5000, 0]}, "initial_velocity[2] = an integer of about 5000 "
+                                             "digits: must be a finite number"),
+    ({"initial_mass": "x" * 2**20}, "initial_mass = 'xxxx"),
+    ({"units": "y" * 2**20}, "(1048576 characters): must be one of"),
+]
+
+
+@pytest.mark.parametrize("values,message", QUOTED, ids=[m[:30] for _, m in QUOTED])
+def test_messages_quote_every_value_involved_shortened(values, message):
+    with pytest.raises(ConfigError) as e:
+        complete(values)
+    assert message in str(e.value)
+    assert "\n" not in str(e.value) and len(str(e.value)) < 300
+
+
+def test_a_typed_config_with_a_huge_integer_is_a_config_error():
+    from pyfmi_wrap import Config
+    with pytest.raises(ConfigError, match=r"initial_mass = 1000.*\(401 digits\): must be a "
+                                          "finite number"):
+        Config(initial_mass=10**400)
+
+
+def bad_file(tmp_path, content) -> str:
+    path = tmp_path / "bad.json"
+    (path.write_bytes if isinstance(content, bytes) else path.write_text)(content)
+    return str(path)
+
+
+FILES = [
+    ('{"initial_mass": 1' + "0" * 4999 + "}", "initial_mass = 10000000000000000000... (5000 "
+                                              "digits): must be a finite number"),
+    ('{"substeps": ' + "9" * 400 + "}", "substeps = 9999999999"),
+    ('{"initial_mass": ' + "[" * 100_000 + "]" * 100_000 + "}", "is nested too deeply"),
+    (b'{"units": "Metric \xff"}', "is not UTF-8 text"),
+]
+
+
+@pytest.mark.parametrize("content,message", FILES, ids=["5000 digits", "400 digits", "nested",
+                                                         "latin-1"])
+def test_hostile_config_files_are_refused_naming_the_file_or_parameter(tmp_path, content,
+                                                                       message):
+    from generators.model.config import load
+    path = bad_file(tmp_path, content)
+    with pytest.raises(ConfigError) as e:
+        load(path)
+    assert message in str(e.value) and "\n" not in str(e.value)
+    if "too deeply" in message or "UTF-8" in message:
+        assert path in str(e.value)
+
+
+def test_hostile_config_files_exit_2_with_one_line(tmp_path):
+    for content, message in FILES:
+        path = bad_file(tmp_path, content)
+        r = subprocess.run([sys.executable, "-m", "pyfmi_wrap", "simulate", "--config", path,
+                            "--stop-time", "1", "--step", "0.1", "--out",
+                            str(tmp_path / "r.csv")], capture_output=True, text=True)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr[-300:]
+        assert message in r.stderr and "Traceback" not in r.stderr

@@ -60,24 +60,54 @@ def shown(value) -> str:
 
 def _shape_error(p, value):
     want = {(): "a number", (3,): "3 numbers", (3, 3): "a 3x3 matrix (3 rows of 3 numbers)"}
-    return ConfigError(f"{p.name} = {value!r}: must be {want[p.shape]}")
+    return ConfigError(f"{p.name} = {shown(value)}: must be {want[p.shape]}")
 
 
-def _number(p, value):
+class _LongInteger(str):
+    """A JSON integer longer than int() reads (4300 digits), kept as its digits so that the
+    error names the parameter rather than Python's conversion limit."""
+
+
+def _json_integer(text: str):
+    try:
+        return int(text)
+    except ValueError:
+        return _LongInteger(text)
+
+
+def _too_large(name: str, digits: str) -> ConfigError:
+    return ConfigError(f"{name} = {digits[:20]}... ({len(digits.lstrip('-'))} digits): must be "
+                       "a finite number (a double holds at most 1.8e308)")
+
+
+def _number(name: str, value) -> float:
+    """One scalar as a double; ``name`` is the scalar's (initial_location[3]), so that the
+    message points at the element that is wrong."""
+    if isinstance(value, _LongInteger):
+        raise _too_large(name, value)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _shape_error(p, value)
-    return float(value)
+        raise ConfigError(f"{name} = {shown(value)}: must be a number")
+    try:
+        return float(value)
+    except OverflowError:  # an int beyond the doubles
+        raise ConfigError(f"{name} = {shown(value)}: must be a finite number (a double holds "
+                          "at most 1.8e308)") from None
+
+
+def _units(value):
+    if value not in UNIT_SYSTEMS:
+        raise ConfigError(f"units = {shown(value)}: must be one of {', '.join(UNIT_SYSTEMS)}"
+                          + (" (the knots system is not offered)" if "kts" in str(value)
+                             else ""))
+    return value
 
 
 def _coerce(p, value):
     if p.type == "Enumeration":
-        if value not in UNIT_SYSTEMS:
-            raise ConfigError(f"units = {value!r}: must be one of {', '.join(UNIT_SYSTEMS)}"
-                              + (" (the knots system is not offered)" if "kts" in str(value)
-                                 else ""))
-        return value
+        return _units(value)
+    names = iter(p.scalar_names())
     if not p.shape:
-        v = _number(p, value)
+        v = _number(p.name, value)
         return int(v) if p.type == "Integer" and v.is_integer() else v
     try:
         rows = list(value)
@@ -86,34 +116,49 @@ def _coerce(p, value):
     if len(p.shape) == 1:
         if len(rows) != 3:
             raise _shape_error(p, value)
-        return [_number(p, v) for v in rows]
+        return [_number(next(names), v) for v in rows]
     if len(rows) == 9 and all(isinstance(v, (int, float)) for v in rows):
         rows = [rows[0:3], rows[3:6], rows[6:9]]  # row-major flat form
     if len(rows) != 3 or any(not isinstance(r, (list, tuple)) or len(r) != 3 for r in rows):
         raise _shape_error(p, value)
-    return [[_number(p, v) for v in r] for r in rows]
+    return [[_number(next(names), v) for v in r] for r in rows]
 
 
 def _fmt(v):
     return repr(v) if not isinstance(v, float) or math.isfinite(v) else str(v)
 
 
+def _broken_message(r, flat: dict, config: dict) -> str:
+    """The rule with every value it involves: its own scalar's (or whole parameter's), then
+    those of the scalars it compares against (a text ends naming them: "< full_mass")."""
+    def value(name):
+        return _fmt(flat[name]) if name in flat else repr(config[name])
+    own = r.scalar or r.parameter
+    text = f"{own} = {value(own)} {r.text}"
+    for other in r.others:
+        text += f" = {value(other)}" if text.endswith(other) else f" ({other} = {value(other)})"
+    return text
+
+
+def _unknown(names: list) -> ConfigError:
+    listed = "; ".join(f"{shown(n)} is not a parameter" for n in names[:3])
+    more = f" (and {len(names) - 3} more)" if len(names) > 3 else ""
+    return ConfigError(f"{listed}{more} (parameters: {', '.join(p.name for p in PARAMETERS)})")
+
+
 def complete(values: dict | None = None) -> tuple[dict, list]:
     """Defaults overlaid with ``values``, coerced and checked: (config, warnings)."""
     values = dict(values or {})
-    unknown = sorted(set(values) - {p.name for p in PARAMETERS})
+    unknown = sorted(set(values) - {p.name for p in PARAMETERS}, key=str)
     if unknown:
-        hint = "; ".join(f"{n!r} is not a parameter" for n in unknown)
-        raise ConfigError(f"{hint} (parameters: {', '.join(p.name for p in PARAMETERS)})")
+        raise _unknown(unknown)
     config = default_config()
     for name, value in values.items():
         config[name] = _coerce(BY_NAME[name], value)
     flat = flatten_config(config)
     broken = rules.broken_rules(flat)
     if broken:
-        r = broken[0]
-        shown = _fmt(flat[r.scalar]) if r.scalar else repr(config[r.parameter])
-        raise ConfigError(f"{r.scalar or r.parameter} = {shown} {r.text}")
+        raise ConfigError(_broken_message(broken[0], flat, config))
     return config, rules.warnings(flat, config["units"])
 
 
@@ -121,13 +166,19 @@ def load(path: str | Path | None) -> tuple[dict, list]:
     if path is None:
         return complete({})
     try:
-        text = Path(path).read_text()
+        text = Path(path).read_text(encoding="utf-8")
     except OSError as e:
         raise ConfigError(f"cannot read config {path}: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"config {path} is not UTF-8 text ({e.reason} at byte {e.start})"
+                          ) from None
     try:
-        values = json.loads(text)
+        values = json.loads(text, parse_int=_json_integer)
     except json.JSONDecodeError as e:
         raise ConfigError(f"config {path} is not valid JSON: {e.msg} at line {e.lineno}") from None
+    except RecursionError:
+        raise ConfigError(f"config {path} is nested too deeply to be a configuration (parameter "
+                          "values are numbers, 3-vectors and 3x3 matrices)") from None
     if not isinstance(values, dict):
         raise ConfigError(f"config {path} must be a JSON object of parameter values")
     return complete(values)

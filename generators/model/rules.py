@@ -22,6 +22,9 @@ class Rule:
     scalar: str  # the scalar whose value the message quotes; "" quotes the whole parameter
     text: str
     holds: Callable  # (get: scalar name -> value) -> bool or IR condition
+    # the other scalars (or whole matrix parameters) the rule compares against, whose values a
+    # message adds; a text ends with the name of the last one ("must be < full_mass")
+    others: tuple = ()
 
 
 def _finite(v):
@@ -42,7 +45,7 @@ def _rules() -> list:
         Rule("initial_mass", "initial_mass", "must be > 0", lambda g: g("initial_mass") > 0.0),
         Rule("empty_mass", "empty_mass", "must be > 0", lambda g: g("empty_mass") > 0.0),
         Rule("empty_mass", "empty_mass", "must be < full_mass",
-             lambda g: g("empty_mass") < g("full_mass")),
+             lambda g: g("empty_mass") < g("full_mass"), ("full_mass",)),
         Rule("empty_inertia", "", "must be invertible (determinant != 0)",
              lambda g: ir.ne(_det(g, "empty_inertia"), 0.0)),
         Rule("full_inertia", "", "must be invertible (determinant != 0)",
