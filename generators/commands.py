@@ -50,7 +50,8 @@ def run(prog: str, description: str, commands: dict, argv, default=None) -> int:
             with contextlib.redirect_stdout(io.StringIO()):
                 return modules[args.command].main(args)
         return modules[args.command].main(args)
-    except (ConfigError, ValueError, FileNotFoundError, PermissionError) as e:
+    except (ConfigError, ValueError, FileNotFoundError, PermissionError, IsADirectoryError,
+            NotADirectoryError, FileExistsError) as e:  # a path given that cannot be used
         print(f"error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -18,8 +18,27 @@ def add_arguments(p: argparse.ArgumentParser):
     p.add_argument("--backend", choices=("fmu", "core"), default="fmu")
 
 
+def _result_file(out: str) -> None:
+    """Checked before the run: an hour's run must not end in IsADirectoryError."""
+    path = Path(out)
+    if path.is_dir():
+        raise ValueError(f"--out {out} is a directory: give the result CSV's file name")
+    if not path.parent.is_dir():
+        raise ValueError(f"--out {out}: the folder {path.parent} does not exist")
+
+
+def _plot_folder(folder: str) -> None:
+    """Checked before the run: the nearest existing ancestor must be a folder to write into."""
+    existing = next(p for p in (Path(folder), *Path(folder).parents) if p.exists())
+    if not existing.is_dir():
+        raise ValueError(f"--plot {folder}: {existing} is a file, not a folder for the plots")
+
+
 def main(args) -> int:
     from pyfmi_wrap.simulate import read_csv, simulate, to_csv
+    _result_file(args.out)
+    if args.plot:
+        _plot_folder(args.plot)
     config, warnings = configs.load(args.config)
     for w in warnings:
         print(f"warning: {w}")

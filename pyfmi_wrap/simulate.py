@@ -10,10 +10,12 @@ import time as clock
 
 import numpy as np
 
+from generators.model.config import shown
 from generators.model.variables import INPUT_SCALARS, OUTPUT_SCALARS
 from pyfmi_wrap.block import Block, as_inputs
 
 RESULT_DTYPE = np.dtype([("time", float)] + [(n, float) for n in OUTPUT_SCALARS])
+MAX_RESULT_BYTES = 4 * 2**30  # a result held in memory; more is a typo in the times
 
 
 def _input_function(inputs):
@@ -46,14 +48,29 @@ def _input_function(inputs):
                                   for k in range(1, table.shape[1])])
 
 
-def time_grid(start_time: float, stop_time: float, step: float) -> np.ndarray:
-    """start, start + h, ... up to stop (never accumulated: t_k = start + k·h)."""
+def result_rows(start_time: float, stop_time: float, step: float) -> int:
+    """The rows of a run's result, refused before anything is allocated when the times are
+    not finite or the result would take more than MAX_RESULT_BYTES."""
+    for name, t in (("start_time", start_time), ("stop_time", stop_time)):
+        if not np.isfinite(t):
+            raise ValueError(f"{name} = {t}: must be finite")
     if not (step > 0 and np.isfinite(step)):
         raise ValueError(f"step must be finite and > 0, got {step}")
     if not stop_time > start_time:
         raise ValueError(f"stop_time ({stop_time}) must be after the start time ({start_time})")
-    n = int(np.floor((stop_time - start_time) / step + 1e-9))
-    return start_time + step * np.arange(n + 1)
+    rows = np.floor((stop_time - start_time) / step + 1e-9) + 1.0  # a float: 1e300 rows fit
+    size = rows * RESULT_DTYPE.itemsize
+    if not size <= MAX_RESULT_BYTES:
+        raise ValueError(f"a run from {start_time} to {stop_time} in steps of {step} has "
+                         f"{rows:.4g} rows of {len(RESULT_DTYPE)} values: {size / 2**30:.4g} GiB "
+                         f"in memory, more than the {MAX_RESULT_BYTES // 2**30} GiB a result may "
+                         "take: use a larger step or a shorter run")
+    return int(rows)
+
+
+def time_grid(start_time: float, stop_time: float, step: float) -> np.ndarray:
+    """start, start + h, ... up to stop (never accumulated: t_k = start + k·h)."""
+    return start_time + step * np.arange(result_rows(start_time, stop_time, step))
 
 
 def simulate(config=None, stop_time: float = 1.0, step: float = 0.01,
@@ -115,21 +132,33 @@ def to_csv(result: np.ndarray, path) -> None:
 def read_csv(path) -> np.ndarray:
     """A table written as CSV with a header of names, as a structured array."""
     import csv
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            reader = csv.reader(f)
+            rows = list(reader)
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{path} is not UTF-8 text ({e.reason} at byte {e.start})") from None
+    except csv.Error as e:
+        raise ValueError(f"{path}: line {reader.line_num}: {e}") from None
     if not rows:
         raise ValueError(f"{path} is empty")
-    names, body = rows[0], [r for r in rows[1:] if r]
-    try:
-        data = np.array([[float(v) for v in r] for r in body], dtype=float)
-    except ValueError as e:
-        raise ValueError(f"{path}: not a table of numbers ({e})") from None
-    if data.ndim != 2 or data.shape[1] != len(names):
+    names = rows[0]
+    body = [(k + 1, r) for k, r in enumerate(rows[1:], start=1) if r]
+    if any(len(r) != len(names) for _, r in body):
         raise ValueError(f"{path}: every row needs {len(names)} values, one per header name")
+    data = np.array([[_csv_number(path, line, n, v) for n, v in zip(names, r)]
+                     for line, r in body], dtype=float).reshape(len(body), len(names))
     out = np.zeros(len(data), dtype=[(n, float) for n in names])
     for k, n in enumerate(names):
         out[n] = data[:, k]
     return out
+
+
+def _csv_number(path, line: int, name: str, text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"{path}: line {line}, {name}: {shown(text)} is not a number") from None
 
 
 def to_dataframe(result: np.ndarray):

@@ -1,0 +1,104 @@
+"""eom6dof simulate refuses bad input before it runs: exit 2, one line naming what is wrong."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from pyfmi_wrap.simulate import read_csv, simulate, time_grid
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def run_cli(*args):
+    """The worktree's CLI (cwd = the repository, so `-m pyfmi_wrap` is this checkout's)."""
+    return subprocess.run([sys.executable, "-m", "pyfmi_wrap", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+
+
+def refused(r, *needles):
+    assert r.returncode == 2, r.stderr[-500:]
+    assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr, r.stderr[-500:]
+    for n in needles:
+        assert str(n) in r.stderr, r.stderr
+    assert "rows ->" not in r.stdout  # refused before the run
+
+
+@pytest.mark.parametrize("start, stop, message", [
+    (0.0, float("inf"), "stop_time = inf: must be finite"),
+    (float("-inf"), 1.0, "start_time = -inf: must be finite"),
+    (0.0, float("nan"), "stop_time = nan: must be finite"),
+])
+def test_a_time_that_is_not_finite_is_refused(start, stop, message):
+    with pytest.raises(ValueError, match=message):
+        time_grid(start, stop, 1.0)
+
+
+@pytest.mark.parametrize("stop, step", [(1e10, 1.0), (1e300, 1.0), (1.0, 1e-300),
+                                        (1e308, 1e-308)])
+def test_a_result_larger_than_4_gib_is_refused_before_allocating(stop, step):
+    started = time.monotonic()
+    with pytest.raises(ValueError, match=r"GiB in memory, more than the 4 GiB a result may "
+                                         r"take: use a larger step or a shorter run"):
+        simulate({}, stop, step, backend="core")
+    assert time.monotonic() - started < 2.0
+
+
+def test_a_result_just_under_4_gib_passes_the_size_check():
+    from pyfmi_wrap.simulate import RESULT_DTYPE, result_rows
+    rows = 4 * 2**30 // RESULT_DTYPE.itemsize
+    assert result_rows(0.0, rows - 1.0, 1.0) == rows
+    with pytest.raises(ValueError, match="GiB in memory"):
+        result_rows(0.0, float(rows), 1.0)
+
+
+@pytest.mark.parametrize("args, needles", [
+    (["--stop-time", "inf"], ["stop_time = inf: must be finite"]),
+    (["--start-time=-inf"], ["start_time = -inf: must be finite"]),
+    (["--stop-time", "1e10"], ["GiB in memory", "larger step"]),
+    (["--stop-time", "1e300"], ["GiB in memory"]),
+])
+def test_cli_times(args, needles):
+    refused(run_cli("simulate", "--step", "1", "--stop-time", "1", *args), *needles)
+
+
+def test_cli_out_and_plot_are_checked_before_the_run(tmp_path):
+    refused(run_cli("simulate", "--stop-time", "1", "--step", "0.5", "--out", tmp_path),
+            tmp_path, "is a directory")
+    refused(run_cli("simulate", "--stop-time", "1", "--step", "0.5", "--out",
+                    tmp_path / "nowhere" / "r.csv"), "does not exist")
+    (tmp_path / "file").write_text("")
+    for plot in (tmp_path / "file", tmp_path / "file" / "plots"):
+        refused(run_cli("simulate", "--stop-time", "1", "--step", "0.5", "--out",
+                        tmp_path / "r.csv", "--plot", plot), tmp_path / "file", "not a folder")
+
+
+HEADER = "time,F[1],F[2],F[3],M[1],M[2],M[3],m_dot\n"
+
+
+@pytest.mark.parametrize("content, needle", [
+    (HEADER + "0," + "1" * 200_000 + ",0,0,0,0,0,0\n", "field larger than field limit"),
+    (HEADER.encode() + b"0,0,0,\xff,0,0,0,0\n", "is not UTF-8 text"),
+    (HEADER + "0,0,0,x" + "9" * 1000 + ",0,0,0,0\n", "line 2, F[3]: 'x999"),
+], ids=["long field", "latin-1", "long non-number"])
+def test_bad_input_csv_names_the_file(tmp_path, content, needle):
+    path = tmp_path / "in.csv"
+    (path.write_bytes if isinstance(content, bytes) else path.write_text)(content)
+    with pytest.raises(ValueError) as e:
+        read_csv(path)
+    assert str(path) in str(e.value) and needle in str(e.value) and len(str(e.value)) < 300
+    refused(run_cli("simulate", "--stop-time", "1", "--step", "0.5", "--input", path,
+                    "--out", tmp_path / "r.csv"), path, needle)
+
+
+def test_warnings_are_printed_as_warning_lines(tmp_path):
+    config = tmp_path / "c.json"
+    config.write_text(json.dumps({"initial_mass": 5.0}))
+    r = run_cli("simulate", "--config", config, "--stop-time", "0.2", "--step", "0.1",
+                "--backend", "core", "--out", tmp_path / "r.csv")
+    assert r.returncode == 0, r.stderr
+    assert any(line.startswith("warning: initial_mass = 5.0") for line in r.stdout.splitlines())
