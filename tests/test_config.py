@@ -12,6 +12,7 @@ from generators.model import rules
 from generators.model.config import ConfigError, complete
 from generators.model.kernels import build_module
 from generators import ir
+from tests.scenarios import ASYMMETRIC_EMPTY, ASYMMETRIC_FULL
 
 BAD = [
     ({"empty_mass": 2.0}, "empty_mass = 2.0 must be < full_mass"),
@@ -185,3 +186,116 @@ def test_hostile_config_files_exit_2_with_one_line(tmp_path):
                             str(tmp_path / "r.csv")], capture_output=True, text=True)
         assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr[-300:]
         assert message in r.stderr and "Traceback" not in r.stderr
+
+
+# --- inertia along the tank (issue 15) -------------------------------------------------------
+
+def diag(*d):
+    return [[d[i] if i == j else 0.0 for j in range(3)] for i in range(3)]
+
+
+def off_diagonal(u, b):
+    """[[u, b], [b, -u]] ⊕ 1: det = -u² - b²; between u and -u, at u = 0, cond₁ = 1/b."""
+    return [[u, b, 0.0], [b, -u, 0.0], [0.0, 0.0, 1.0]]
+
+
+ROUNDING_SINGULAR = [[0.1, 0.2, 0.3], [0.4, 0.5, 0.6], [0.7, 0.8, 0.9]]
+INERTIA_REFUSED = [
+    ({"empty_inertia": ROUNDING_SINGULAR}, "empty_inertia = [[0.1, 0.2, 0.3], [0.4, 0.5, 0.6], "
+     "[0.7, 0.8, 0.9]] must be well conditioned (1-norm condition number <= 1e12)"),
+    ({"full_inertia": ROUNDING_SINGULAR}, "full_inertia = [[0.1, 0.2, 0.3]"),
+    ({"empty_inertia": diag(1.0, 1.0, 0.99e-12)}, "condition number <= 1e12"),
+    # det I(λ) > 0 at both ends, < 0 for λ in (0.29, 0.67): only the tank's middle is singular
+    ({"full_inertia": diag(-2.5, -0.5, 1.0)}, "full_inertia = [[-2.5, 0.0, 0.0], [0.0, -0.5, "
+     "0.0], [0.0, 0.0, 1.0]] must keep I(l) = I_e + l (I_f - I_e) invertible along the tank "
+     "(l = k/64: determinant of one sign, condition number <= 1e12) from empty_inertia = "
+     "[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]"),
+    # singular exactly at λ = 1/2, where I(λ) = diag(0, 0, 1) (a zero adjugate)
+    ({"full_inertia": diag(-1.0, -1.0, 1.0)}, "invertible along the tank"),
+    ({"empty_inertia": diag(1.0, 1.0, 1.0), "full_inertia": diag(-1.0, -1.0, -1.0)},
+     "invertible along the tank"),
+    # det < 0 all along and the ends well conditioned, but cond = 1e13 at λ = 1/2
+    ({"empty_inertia": off_diagonal(1.0, 1e-13), "full_inertia": off_diagonal(-1.0, 1e-13)},
+     "invertible along the tank"),
+]
+
+
+def test_a_tank_well_conditioned_enough_all_along_is_accepted():
+    complete({"empty_inertia": off_diagonal(1.0, 1e-11),
+              "full_inertia": off_diagonal(-1.0, 1e-11)})
+
+
+@pytest.mark.parametrize("values,message", INERTIA_REFUSED,
+                         ids=[m[:40] for _, m in INERTIA_REFUSED])
+def test_inertia_refused_along_the_tank(values, message):
+    with pytest.raises(ConfigError) as e:
+        complete(values)
+    assert message in str(e.value)
+
+
+@pytest.mark.parametrize("values", [
+    {}, {"empty_inertia": diag(1.0, 1.0, 1.01e-12)},
+    {"empty_inertia": diag(1.0, 2.0, 3.0), "full_inertia": diag(2.0, 4.0, 6.0)},  # flat plates
+    {"empty_inertia": diag(1e-30, 2e-30, 2e-30), "full_inertia": diag(1e-30, 3e-30, 3e-30)},
+    {"empty_inertia": diag(1e90, 1e90, 1e90), "full_inertia": diag(2e90, 2e90, 2e90)},
+], ids=["defaults", "cond just below 1e12", "flat plate", "tiny", "huge"])
+def test_inertia_accepted_silently(values):
+    assert complete(values)[1] == []
+
+
+def rotated_plate():
+    """A flat plate (I3 = I1 + I2) turned 30 degrees about x: on the triangle limit by rounding."""
+    c, s = math.cos(math.pi / 6), math.sin(math.pi / 6)
+    r = [[1, 0, 0], [0, c, -s], [0, s, c]]
+    d = [1.0, 2.0, 3.0]
+    return [[sum(r[i][k] * d[k] * r[j][k] for k in range(3)) for j in range(3)]
+            for i in range(3)]
+
+
+def test_a_rotated_flat_plate_is_not_warned():
+    assert complete({"empty_inertia": rotated_plate()})[1] == []
+
+
+WARNED = [
+    ({"empty_inertia": ASYMMETRIC_EMPTY, "full_inertia": ASYMMETRIC_FULL},
+     ["empty_inertia", "full_inertia"], "is not symmetric"),
+    ({"empty_inertia": [[1.0, 5e-324, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]},
+     ["empty_inertia"], "is not symmetric"),
+    ({"empty_inertia": diag(-1.0, -1.0, -1.0), "full_inertia": diag(-2.0, -2.0, -2.0)},
+     ["empty_inertia", "full_inertia"], "not positive definite"),
+    ({"empty_inertia": diag(1.0, -1.0, 1.0), "full_inertia": diag(2.0, -2.0, 2.0)},
+     ["empty_inertia", "full_inertia"], "not positive definite"),
+    ({"empty_inertia": diag(1.0, 1.0, 3.0)}, ["empty_inertia"], "break the triangle inequality"),
+    ({"full_inertia": diag(1.0, 2.0, 3.0 + 1e-9)}, ["full_inertia"], "break the triangle"),
+]
+
+
+@pytest.mark.parametrize("values,parameters,what", WARNED, ids=[w for *_, w in WARNED])
+def test_odd_inertia_is_accepted_with_a_warning(values, parameters, what):
+    config, warnings = complete(values)
+    said = [w for w in warnings if what in w]
+    assert len(said) == len(parameters), warnings
+    for parameter, w in zip(parameters, said):
+        assert w.startswith(parameter + " = [[") and w.endswith(
+            "; accepted, as the Simulink block accepts it")
+
+
+def test_the_check_kernel_agrees_on_inertia_along_the_tank():
+    from generators.model.variables import PARAMETER_SCALARS, default_config, flatten_config
+    module = build_module(default_config(), folded=False)
+    check = next(k for k in module.kernels if k.name == "check_parameters")
+    for values, _ in INERTIA_REFUSED + [({"empty_inertia": diag(1.0, 1.0, 1.01e-12)}, "")]:
+        config = default_config()
+        config.update(values)
+        flat = flatten_config(config)
+        status = ir.Evaluator(module.functions).kernel(
+            check, p=[float(flat[n]) for n in PARAMETER_SCALARS])["status"][0]
+        broken = rules.broken_rules(flat)
+        assert status == (rules.RULES.index(broken[0]) + 1 if broken else 0)
+
+
+def test_warnings_are_data_the_check_can_be_generated_from():
+    """Every warning's predicate builds IR as well as it evaluates (for a generated C check)."""
+    for w in rules.WARNINGS:
+        assert isinstance(w.applies(ir.Param), ir.Expr), w.text
+        assert w.text.count("{}") == len(w.quoted)

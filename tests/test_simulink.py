@@ -115,8 +115,17 @@ def mapped_values(config: dict) -> dict:
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
 vector = st.lists(finite, min_size=3, max_size=3)
-matrix = st.lists(vector, min_size=3, max_size=3)
 positive = st.floats(min_value=0.0, exclude_min=True, allow_infinity=False)
+
+
+@st.composite
+def inertia(draw):
+    """Any doubles that make a well-conditioned tensor (the rules refuse a condition number over
+    1e12 anywhere along the tank): a diagonally dominant pattern at any scale whose cube
+    neither overflows nor underflows."""
+    scale = draw(st.floats(1e-90, 1e90))
+    return [[scale * draw(st.floats(1.0, 2.0) if i == j else st.floats(-0.1, 0.1))
+             for j in range(3)] for i in range(3)]
 
 
 @st.composite
@@ -128,7 +137,7 @@ def configurations(draw):
         "initial_euler": draw(vector), "initial_body_rates": draw(vector),
         "initial_mass": draw(positive), "empty_mass": empty,
         "full_mass": full,
-        "empty_inertia": draw(matrix), "full_inertia": draw(matrix),
+        "empty_inertia": draw(inertia()), "full_inertia": draw(inertia()),
         "equatorial_radius": draw(positive),
         "flattening": draw(st.floats(min_value=0.0, max_value=1.0, exclude_max=True)),
         "planet_rotation_rate": draw(finite), "celestial_longitude_greenwich": draw(finite),

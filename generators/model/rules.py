@@ -2,7 +2,10 @@
 
 Each rule is a predicate that builds IR (printed into the FMU glue's check) or, given floats,
 evaluates directly (the generator's and the Python API's check). A rule names the parameter,
-the scalar whose value the message quotes, and the text of the rule.
+the scalar whose value the message quotes, the text of the rule and the other values it
+compares against. The warnings (accepted, but worth saying) are data of the same kind.
+Predicates use only the polymorphic helpers of generators.ir and the operators, never a Python
+``if`` on a value, so that the generated C check gives the same verdict.
 """
 from __future__ import annotations
 
@@ -31,11 +34,95 @@ def _finite(v):
     return ir.eq(v - v, 0.0)  # NaN and ±Inf give NaN
 
 
-def _det(get, name):
-    a = [[get(f"{name}[{i + 1},{j + 1}]") for j in range(3)] for i in range(3)]
-    return (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
-            - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+TANK_STEPS = 64  # the inertia is checked at fill fractions k/64, k = 0 ... 64
+MAX_CONDITION = 1e12  # 1-norm condition number of an inertia: beyond it, I⁻¹ is noise
+CONDITION_TEXT = f"{MAX_CONDITION:.0e}".replace("+", "")  # "1e12"
+LEAST_DOUBLE = 5e-324  # the least positive (subnormal) double
+TRIANGLE_TOLERANCE = 1e-12  # relative: a flat plate exactly on the limit is not warned
+
+
+def _all(conditions: list):
+    """Every condition holds; a balanced tree, so the printed C nests log2(n) deep."""
+    if len(conditions) == 1:
+        return conditions[0]
+    half = len(conditions) // 2
+    return ir.both(_all(conditions[:half]), _all(conditions[half:]))
+
+
+def _any(conditions: list):
+    if len(conditions) == 1:
+        return conditions[0]
+    half = len(conditions) // 2
+    return ir.either(_any(conditions[:half]), _any(conditions[half:]))
+
+
+def _matrix(get, name):
+    return [[get(f"{name}[{i + 1},{j + 1}]") for j in range(3)] for i in range(3)]
+
+
+def _tank_inertia(get, lam: float):
+    """I(λ) as equations.derivatives forms it, so the check sees the doubles the model inverts."""
+    e, f = _matrix(get, "empty_inertia"), _matrix(get, "full_inertia")
+    return [[e[i][j] * (1.0 - lam) + f[i][j] * lam for j in range(3)] for i in range(3)]
+
+
+def _cofactors(a):
+    return [[a[1][1] * a[2][2] - a[1][2] * a[2][1], a[1][2] * a[2][0] - a[1][0] * a[2][2],
+             a[1][0] * a[2][1] - a[1][1] * a[2][0]],
+            [a[0][2] * a[2][1] - a[0][1] * a[2][2], a[0][0] * a[2][2] - a[0][2] * a[2][0],
+             a[0][1] * a[2][0] - a[0][0] * a[2][1]],
+            [a[0][1] * a[1][2] - a[0][2] * a[1][1], a[0][2] * a[1][0] - a[0][0] * a[1][2],
+             a[0][0] * a[1][1] - a[0][1] * a[1][0]]]
+
+
+def _det(a):
+    cof = _cofactors(a)
+    return a[0][0] * cof[0][0] + a[0][1] * cof[0][1] + a[0][2] * cof[0][2]
+
+
+def _norm1(a):
+    """The largest column sum of magnitudes."""
+    sums = [ir.fabs(a[0][j]) + ir.fabs(a[1][j]) + ir.fabs(a[2][j]) for j in range(3)]
+    return ir.fmax(ir.fmax(sums[0], sums[1]), sums[2])
+
+
+def _invertible(det):
+    """det != 0 and not NaN (an overflow's inf - inf): false unless det has a sign."""
+    return ir.either(det > 0.0, det < 0.0)
+
+
+def _conditioned(a, signed_det):
+    """cond₁ = ‖I‖₁·‖adj I‖₁ / |det| <= MAX_CONDITION with |det| given as signed_det (det times
+    the sign it must have), multiplied out: no division, and false unless signed_det > 0 (the
+    product is raised to the least double, so a zero matrix cannot pass 0 <= 0). adj I is the
+    cofactors transposed: its 1-norm is their largest row sum. The check kernel has no locals,
+    so each use is printed in full: one determinant per tensor keeps the C small."""
+    cof = _cofactors(a)
+    adjugate = [[cof[j][i] for j in range(3)] for i in range(3)]
+    return ir.fmax(LEAST_DOUBLE, _norm1(a) * _norm1(adjugate)) <= MAX_CONDITION * signed_det
+
+
+def _along_the_tank(get):
+    """Between the ends, I(λ) keeps the sign of det I(0) and stays well conditioned: two
+    invertible end tensors can interpolate through a singular one."""
+    sign = ir.select(_det(_matrix(get, "empty_inertia")) < 0.0, -1.0, 1.0)
+    holds = [_det(_matrix(get, "full_inertia")) * sign > 0.0]
+    for k in range(1, TANK_STEPS):
+        a = _tank_inertia(get, k / TANK_STEPS)
+        holds.append(_conditioned(a, _det(a) * sign))
+    return _all(holds)
+
+
+def _inertia_rules(name: str) -> list:
+    def invertible(g):
+        return _invertible(_det(_matrix(g, name)))
+
+    def conditioned(g):
+        a = _matrix(g, name)
+        return _conditioned(a, ir.fabs(_det(a)))
+    return [Rule(name, "", "must be invertible (determinant != 0)", invertible),
+            Rule(name, "", "must be well conditioned (1-norm condition number <= "
+                           f"{CONDITION_TEXT})", conditioned)]
 
 
 def _rules() -> list:
@@ -46,10 +133,11 @@ def _rules() -> list:
         Rule("empty_mass", "empty_mass", "must be > 0", lambda g: g("empty_mass") > 0.0),
         Rule("empty_mass", "empty_mass", "must be < full_mass",
              lambda g: g("empty_mass") < g("full_mass"), ("full_mass",)),
-        Rule("empty_inertia", "", "must be invertible (determinant != 0)",
-             lambda g: ir.ne(_det(g, "empty_inertia"), 0.0)),
-        Rule("full_inertia", "", "must be invertible (determinant != 0)",
-             lambda g: ir.ne(_det(g, "full_inertia"), 0.0)),
+        *_inertia_rules("empty_inertia"),
+        *_inertia_rules("full_inertia"),
+        Rule("full_inertia", "", "must keep I(l) = I_e + l (I_f - I_e) invertible along the "
+             f"tank (l = k/{TANK_STEPS}: determinant of one sign, condition number <= "
+             f"{CONDITION_TEXT}) from empty_inertia", _along_the_tank, ("empty_inertia",)),
         Rule("equatorial_radius", "equatorial_radius", "must be > 0",
              lambda g: g("equatorial_radius") > 0.0),
         Rule("flattening", "flattening", "must satisfy 0 <= f < 1",
@@ -77,14 +165,96 @@ def broken_rules(values: dict) -> list:
     return out
 
 
+# ------------------------------------------------------------------ warnings
+@dataclass(frozen=True)
+class WarningRule:
+    """Accepted but worth saying. ``text`` is the whole message with a ``{}`` for the value of
+    each of ``quoted`` (a scalar, or a whole matrix parameter), in order; ``applies`` builds IR
+    or evaluates like Rule.holds. ``units`` restricts it to the unit systems starting with it:
+    units is fixed when the FMU is built, so its check is generated only into such a build."""
+    parameter: str
+    text: str
+    applies: Callable  # (get) -> bool or IR condition: True when the warning is due
+    quoted: tuple = ()
+    units: str = ""
+
+
+def _symmetric_part(a):
+    return [[(a[i][j] + a[j][i]) * 0.5 for j in range(3)] for i in range(3)]
+
+
+def _minor2(a, i, j):
+    return a[i][i] * a[j][j] - a[i][j] * a[j][i]
+
+
+def _not_symmetric(name):
+    def applies(g):
+        a = _matrix(g, name)
+        return _any([ir.ne(a[0][1], a[1][0]), ir.ne(a[0][2], a[2][0]), ir.ne(a[1][2], a[2][1])])
+    return applies
+
+
+def _not_positive_definite(name):
+    """Sylvester: positive definite iff the leading principal minors are all > 0."""
+    def applies(g):
+        s = _symmetric_part(_matrix(g, name))
+        return _any([s[0][0] <= 0.0, _minor2(s, 0, 1) <= 0.0, _det(s) <= 0.0])
+    return applies
+
+
+def _breaks_triangle(name):
+    """I_i + I_j >= I_k for the principal moments iff T = (tr/2) E - sym(I) is positive
+    semidefinite, i.e. all its principal minors are >= 0: the three diagonal entries, the
+    three 2x2 and det T, each allowed TRIANGLE_TOLERANCE of its scale |tr|^order below 0."""
+    def applies(g):
+        s = _symmetric_part(_matrix(g, name))
+        half = (s[0][0] + s[1][1] + s[2][2]) * 0.5
+        t = [[(half if i == j else 0.0) - s[i][j] for j in range(3)] for i in range(3)]
+        scale = ir.fabs(half + half)
+        slack1 = TRIANGLE_TOLERANCE * scale
+        slack2, slack3 = slack1 * scale, slack1 * scale * scale
+        return _any([t[0][0] < -slack1, t[1][1] < -slack1, t[2][2] < -slack1,
+                     _minor2(t, 0, 1) < -slack2, _minor2(t, 0, 2) < -slack2,
+                     _minor2(t, 1, 2) < -slack2, _det(t) < -slack3])
+    return applies
+
+
+def _inertia_warnings(name: str) -> list:
+    accepted = "; accepted, as the Simulink block accepts it"
+    return [
+        WarningRule(name, f"{name} = {{}} is not symmetric{accepted}", _not_symmetric(name),
+                    (name,)),
+        WarningRule(name, f"{name} = {{}} has a symmetric part that is not positive definite "
+                    f"(a principal moment <= 0){accepted}", _not_positive_definite(name),
+                    (name,)),
+        WarningRule(name, f"{name} = {{}} has principal moments that break the triangle "
+                    f"inequality (I1 + I2 >= I3){accepted}", _breaks_triangle(name), (name,)),
+    ]
+
+
+def _outside_the_tank(g):
+    return ir.either(g("initial_mass") < g("empty_mass"), g("initial_mass") > g("full_mass"))
+
+
+WARNINGS = [
+    WarningRule("initial_mass", "initial_mass = {} is outside [empty_mass, full_mass] = [{}, {}]; "
+                "it is clamped into it", _outside_the_tank,
+                ("initial_mass", "empty_mass", "full_mass")),
+    WarningRule("equatorial_radius", "units is English but equatorial_radius is still the "
+                "metric WGS84 value 6378137 (m); give R in ft (20925646.325 ft)",
+                lambda g: ir.eq(g("equatorial_radius"), 6378137.0), units="English"),
+    *_inertia_warnings("empty_inertia"),
+    *_inertia_warnings("full_inertia"),
+]
+
+
+def _quoted_value(values: dict, name: str) -> str:
+    if name in values:
+        return repr(values[name])
+    return repr([[values[f"{name}[{i + 1},{j + 1}]"] for j in range(3)] for i in range(3)])
+
+
 def warnings(values: dict, units: str) -> list:
-    """Accepted but worth saying: the mass clamp, an English planet still in metres."""
-    out = []
-    m0, me, mf = values["initial_mass"], values["empty_mass"], values["full_mass"]
-    if not me <= m0 <= mf:
-        out.append(f"initial_mass = {m0!r} is outside [empty_mass, full_mass] = "
-                   f"[{me!r}, {mf!r}]; it is clamped into it")
-    if units.startswith("English") and values["equatorial_radius"] == 6378137.0:
-        out.append("units is English but equatorial_radius is still the metric WGS84 value "
-                   "6378137 (m); give R in ft (20925646.325 ft)")
-    return out
+    """The messages of the WARNINGS that apply to a flat parameter set built for ``units``."""
+    return [w.text.format(*(_quoted_value(values, n) for n in w.quoted)) for w in WARNINGS
+            if units.startswith(w.units) and w.applies(lambda n: float(values[n]))]
