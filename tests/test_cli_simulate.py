@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from pyfmi_wrap.simulate import read_csv, simulate, time_grid
+from tests.scenarios import ASYMMETRIC_EMPTY
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -97,8 +98,11 @@ def test_bad_input_csv_names_the_file(tmp_path, content, needle):
 
 def test_warnings_are_printed_as_warning_lines(tmp_path):
     config = tmp_path / "c.json"
-    config.write_text(json.dumps({"initial_mass": 5.0}))
+    config.write_text(json.dumps({"initial_mass": 5.0, "empty_inertia": ASYMMETRIC_EMPTY}))
     r = run_cli("simulate", "--config", config, "--stop-time", "0.2", "--step", "0.1",
                 "--backend", "core", "--out", tmp_path / "r.csv")
     assert r.returncode == 0, r.stderr
-    assert any(line.startswith("warning: initial_mass = 5.0") for line in r.stdout.splitlines())
+    lines = r.stdout.splitlines()
+    assert any(line.startswith("warning: initial_mass = 5.0 is outside") for line in lines)
+    assert any(line.startswith("warning: empty_inertia = [[1.2, 0.1, -0.05]")
+               and "is not symmetric; accepted" in line for line in lines)

@@ -568,6 +568,9 @@ def test_an_empty_product_in_a_mask_is_a_clear_error_on_the_command_line(tmp_pat
         "B", mask_of(inertia_e="ones(3,0)*ones(0,3)"))))
     with pytest.raises(ValueError, match="inertia_e = 'ones.*empty inner dimension"):
         import_block(path)
+    from pyfmi_wrap import Config
+    with pytest.raises(ValueError, match="empty inner dimension"):
+        Config.from_simulink(path)
     assert build.main(["simulink-import", str(path), "--out", str(tmp_path / "c.json")]) == 2
     assert "empty inner dimension" in capsys.readouterr().err
 
