@@ -43,7 +43,8 @@ def _replace(self, **changes) -> "Config":
 
 
 def _warnings(self) -> tuple:
-    """What was accepted but is worth saying (the initial-mass clamp, English in metres)."""
+    """What was accepted but is worth saying (the initial-mass clamp, English in metres, an
+    inertia that is not symmetric or not physical)."""
     return self._warnings
 
 

@@ -1,7 +1,9 @@
 """Configurations: parameter values by FMU variable name (the JSON shape), checked completely.
 
-A bad configuration raises ConfigError whose message names the parameter, the value and the
-rule; accepted oddities (the initial-mass clamp, an English planet in metres) are warnings.
+A bad configuration raises ConfigError whose message names the parameter (or the element),
+the value — shortened, with control characters escaped — and the rule with every value it
+compares; accepted oddities (the initial-mass clamp, an English planet in metres, an inertia
+tensor that is not symmetric or not physical) are warnings.
 """
 from __future__ import annotations
 
@@ -13,7 +15,6 @@ from pathlib import Path
 from generators.model import rules
 from generators.model.variables import (BY_NAME, PARAMETERS, UNIT_SYSTEMS, default_config,
                                         flatten_config)
-
 
 SHOWN = 80  # characters of a value an error message quotes: a 1 MiB value is not a message
 
