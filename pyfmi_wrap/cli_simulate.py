@@ -44,8 +44,10 @@ def main(args) -> int:
         print(f"warning: {w}")
     inputs = None
     if args.input:
-        if not Path(args.input).is_file():
+        if not Path(args.input).exists():
             raise FileNotFoundError(f"input file {args.input} does not exist")
+        if not Path(args.input).is_file():  # a FIFO would block the read
+            raise ValueError(f"input file {args.input} is not a regular file")
         inputs = read_csv(args.input)
     quiet = getattr(args, "quiet", False)
     result = simulate(config, args.stop_time, args.step, inputs, backend=args.backend,

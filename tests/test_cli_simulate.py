@@ -15,10 +15,10 @@ from tests.scenarios import ASYMMETRIC_EMPTY
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def run_cli(*args):
+def run_cli(*args, timeout=120):
     """The worktree's CLI (cwd = the repository, so `-m pyfmi_wrap` is this checkout's)."""
     return subprocess.run([sys.executable, "-m", "pyfmi_wrap", *map(str, args)], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=timeout)
 
 
 def refused(r, *needles):
@@ -106,3 +106,16 @@ def test_warnings_are_printed_as_warning_lines(tmp_path):
     assert any(line.startswith("warning: initial_mass = 5.0 is outside") for line in lines)
     assert any(line.startswith("warning: empty_inertia = [[1.2, 0.1, -0.05]")
                and "is not symmetric; accepted" in line for line in lines)
+
+
+@pytest.mark.parametrize("option", ["--config", "--input"])
+def test_a_fifo_as_config_or_input_is_refused_not_waited_on(tmp_path, option):
+    import os
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    try:
+        r = run_cli("simulate", "--stop-time", "1", "--step", "0.5", option, fifo,
+                    "--out", tmp_path / "r.csv", timeout=20)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"{option} FIFO: the run waited on the FIFO")
+    refused(r, fifo, "not a regular file")

@@ -166,6 +166,8 @@ def complete(values: dict | None = None) -> tuple[dict, list]:
 def load(path: str | Path | None) -> tuple[dict, list]:
     if path is None:
         return complete({})
+    if Path(path).exists() and not Path(path).is_file():  # a FIFO would block the read
+        raise ConfigError(f"config {path} is not a regular file")
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as e:
