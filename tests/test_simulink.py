@@ -615,3 +615,12 @@ def test_a_huge_mask_value_is_shortened_in_the_message(tmp_path, field):
         import_block(path)
     assert len(str(e.value)) < 400 and f"{field} = 'xxxx" in str(e.value)
     assert "... (1048576 characters)" in str(e.value)
+
+
+def test_many_instances_are_listed_shortly(tmp_path):
+    blocks = [mdl_block(f"B{k}", mask_of()) for k in range(500)]
+    path = write(tmp_path, "m.mdl", mdl_model("m", *blocks))
+    with pytest.raises(ValueError) as e:
+        import_block(path)
+    assert "500 instances" in str(e.value) and "'m/B0', 'm/B1'" in str(e.value)
+    assert "and 490 more" in str(e.value) and len(str(e.value)) < 400

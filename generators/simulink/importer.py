@@ -18,11 +18,16 @@ from generators.simulink.mask import CannotImport, Imported, config_from_mask
 from generators.simulink.model_files import display, read_instances
 
 
+LISTED = 10  # instances named in a message
+
+
 def choose(model_file, model: str, instances: list, block: str | None):
     if not instances:
         raise ValueError(f"{model_file}: no instance of the library block "
                          f"'{display(SIMULINK_BLOCK)}'")
-    listed = ", ".join(shown(display(i.path)) for i in instances)
+    listed = ", ".join(shown(display(i.path)) for i in instances[:LISTED])
+    if len(instances) > LISTED:  # a message stays a line, whatever the model holds
+        listed += f" and {len(instances) - LISTED} more"
     if block is None:
         if len(instances) > 1:
             raise ValueError(f"{model_file} holds {len(instances)} instances of the block; "
