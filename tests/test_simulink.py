@@ -115,8 +115,17 @@ def mapped_values(config: dict) -> dict:
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
 vector = st.lists(finite, min_size=3, max_size=3)
-matrix = st.lists(vector, min_size=3, max_size=3)
 positive = st.floats(min_value=0.0, exclude_min=True, allow_infinity=False)
+
+
+@st.composite
+def inertia(draw):
+    """Any doubles that make a well-conditioned tensor (the rules refuse a condition number over
+    1e12 anywhere along the tank): a diagonally dominant pattern at any scale whose cube
+    neither overflows nor underflows."""
+    scale = draw(st.floats(1e-90, 1e90))
+    return [[scale * draw(st.floats(1.0, 2.0) if i == j else st.floats(-0.1, 0.1))
+             for j in range(3)] for i in range(3)]
 
 
 @st.composite
@@ -128,7 +137,7 @@ def configurations(draw):
         "initial_euler": draw(vector), "initial_body_rates": draw(vector),
         "initial_mass": draw(positive), "empty_mass": empty,
         "full_mass": full,
-        "empty_inertia": draw(matrix), "full_inertia": draw(matrix),
+        "empty_inertia": draw(inertia()), "full_inertia": draw(inertia()),
         "equatorial_radius": draw(positive),
         "flattening": draw(st.floats(min_value=0.0, max_value=1.0, exclude_max=True)),
         "planet_rotation_rate": draw(finite), "celestial_longitude_greenwich": draw(finite),
@@ -528,3 +537,90 @@ def test_caveats_are_documented_verbatim():
     for p, name in MAPPED:
         assert f"| `{p.name}` | `{name}` |" in doc
     assert {p.name for p in PARAMETERS if not p.simulink} == {"substeps", "sample_time"}
+
+
+# --- hostile mask values and names (issue 15) -------------------------------------------------
+
+@pytest.mark.parametrize("text", ["ones(3,0)*ones(0,3)", "zeros(2,0)*ones(0,1)"])
+def test_a_product_over_an_empty_inner_dimension_is_refused(text):
+    with pytest.raises(LiteralError, match="empty inner dimension"):
+        evaluate(text)
+
+
+@pytest.mark.parametrize("text", ["eye(1e300,0)", "zeros(0,1e300)'", "ones(1e300,0)",
+                                  "[zeros(0,1e300); zeros(0,1e300)]", "ones(200,1)*ones(1,200)",
+                                  "[ones(16,16) ones(16,16)]"])
+def test_matrix_sizes_are_bounded_before_building(text):
+    start = time.monotonic()
+    with pytest.raises(LiteralError, match="larger than any parameter of the block"):
+        evaluate(text)
+    assert time.monotonic() - start < 1.0
+
+
+@pytest.mark.parametrize("text", ["\u0661", "\uff11", "1\u0660", "[1 \u0662 3]"])
+def test_only_ascii_numerals_are_numbers(text):
+    with pytest.raises(LiteralError, match="unexpected"):
+        evaluate(text)
+
+
+def test_an_empty_product_in_a_mask_is_a_clear_error_on_the_command_line(tmp_path, capsys):
+    path = write(tmp_path, "m.mdl", mdl_model("m", mdl_block(
+        "B", mask_of(inertia_e="ones(3,0)*ones(0,3)"))))
+    with pytest.raises(ValueError, match="inertia_e = 'ones.*empty inner dimension"):
+        import_block(path)
+    from pyfmi_wrap import Config
+    with pytest.raises(ValueError, match="empty inner dimension"):
+        Config.from_simulink(path)
+    assert build.main(["simulink-import", str(path), "--out", str(tmp_path / "c.json")]) == 2
+    assert "empty inner dimension" in capsys.readouterr().err
+
+
+def test_a_fifo_is_refused_not_waited_on(tmp_path):
+    import os
+    import threading
+    fifo = tmp_path / "m.mdl"
+    os.mkfifo(fifo)
+    outcome = []
+
+    def read():
+        try:
+            import_block(fifo)
+        except ModelFileError as e:
+            outcome.append(str(e))
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    reader.join(5.0)
+    if reader.is_alive():  # let the blocked open() return before failing
+        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+    assert outcome and "not a regular file" in outcome[0]
+
+
+def test_names_are_echoed_with_control_characters_escaped(tmp_path, capsys):
+    name = "EOM\x1b]0;owned\x07\x1b[2J"
+    path = write(tmp_path, "m.mdl", mdl_model("m", mdl_block(name, mask_of(mass_e="3"))))
+    with pytest.raises(ValueError) as e:
+        import_block(path)
+    assert "\x1b" not in str(e.value) and "\x07" not in str(e.value)
+    assert r"m/EOM\x1b]0;owned\x07\x1b[2J" in str(e.value)
+    path = write(tmp_path, "ok.mdl", mdl_model("m", mdl_block(name, mask_of())))
+    assert build.main(["simulink-import", str(path), "--out", str(tmp_path / "c.json")]) == 0
+    assert "\x1b" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("field", ["mass_0", "units", "mtype"])
+def test_a_huge_mask_value_is_shortened_in_the_message(tmp_path, field):
+    path = write(tmp_path, "m.mdl", mdl_model("m", mdl_block("B", mask_of(**{
+        field: "x" * 2 ** 20}))))
+    with pytest.raises(ValueError) as e:
+        import_block(path)
+    assert len(str(e.value)) < 400 and f"{field} = 'xxxx" in str(e.value)
+    assert "... (1048576 characters)" in str(e.value)
+
+
+def test_many_instances_are_listed_shortly(tmp_path):
+    blocks = [mdl_block(f"B{k}", mask_of()) for k in range(500)]
+    path = write(tmp_path, "m.mdl", mdl_model("m", *blocks))
+    with pytest.raises(ValueError) as e:
+        import_block(path)
+    assert "500 instances" in str(e.value) and "'m/B0', 'm/B1'" in str(e.value)
+    assert "and 490 more" in str(e.value) and len(str(e.value)) < 400
