@@ -11,13 +11,56 @@
 
 Exit codes: 0 success, 1 a failed run, 2 bad input (the message names what is wrong).
 """
+import subprocess
 import sys
+import time
+from types import SimpleNamespace
 
+from generators import targets
 from generators.commands import BUILD_COMMANDS, run
+from generators.generate import BUILD, generate
+from generators.model.config import Configuration
+from generators.pipeline import build_module
 
-COMMANDS = dict(BUILD_COMMANDS, all=("generators.everything",
+
+def add_arguments(parser):
+    parser.add_argument("--config", help="JSON file of parameter values by FMU name")
+    parser.add_argument("--no-demo", action="store_true", help="skip the demo run")
+
+
+def main_job(args) -> int:
+    """Every target generated (from one module) and its harness built, the FMU, the demo."""
+    from generators.fmu import build_fmu
+    from generators.targets.hdl_ports import saturation_warning
+    config = Configuration.load(getattr(args, "config", None))
+    for w in config.warnings:
+        print(f"warning: {w}")
+    module = build_module(config)
+    for name in targets.ALL:
+        started = time.monotonic()
+        folder = generate(name, module)
+        built = ""
+        if name in targets.SOFTWARE:
+            try:
+                targets.load(name).harness(folder)
+                built = ", harness built"
+            except subprocess.CalledProcessError as e:
+                raise RuntimeError(f"{name}: building the harness failed:\n{e.stderr}") from None
+        print(f"{name:14s} {folder.relative_to(BUILD.parent)}{built} "
+              f"({time.monotonic() - started:.1f} s)")
+        warning = saturation_warning(config.values) if name == targets.HDL[0] else None
+        if warning:
+            print(f"{'':14s} note: {warning}")
+    fmu = build_fmu(config, BUILD)
+    print(f"{'fmu':14s} {fmu.relative_to(BUILD.parent)}")
+    if not getattr(args, "no_demo", False):
+        from pyfmi_wrap import demo
+        demo.main(BUILD / "demo")
+    return 0
+
+
+COMMANDS = dict(BUILD_COMMANDS, all=(SimpleNamespace(add_arguments=add_arguments, main=main_job),
                                      "generate every target, build the FMU, run the demo"))
-
 
 
 def main(argv=None) -> int:

@@ -8,7 +8,7 @@ from pathlib import Path
 from generators import ir
 from generators.generate import BUILD
 from generators.model import config as configs
-from generators.model.kernels import build_module
+from generators.pipeline import build_module
 from generators.targets import c as c_target
 from pyfmi_wrap.core import parameter_record
 

@@ -25,12 +25,8 @@ def run(prog: str, description: str, commands: dict, argv, default=None) -> int:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     modules = {}
     for name, (module, help_text) in commands.items():
-        try:
-            modules[name] = importlib.import_module(module)
-        except ModuleNotFoundError as e:  # a command whose module is not in this checkout
-            if not module.startswith(e.name or "\0"):
-                raise
-            continue
+        # a module name, or an object with the same two functions (build.py's main job)
+        modules[name] = importlib.import_module(module) if isinstance(module, str) else module
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.add_argument("--quiet", action="store_true", default=argparse.SUPPRESS,
                        help="print nothing but errors")

@@ -21,9 +21,9 @@ import jinja2
 
 from generators import ir
 from generators.generate import BUILD, ROOT, generate, source_hash
-from generators.model import config as configs
+from generators.model.config import Configuration
 from generators.model import variables as table
-from generators.model.kernels import build_module
+from generators.pipeline import build_module
 
 FMU_SRC = ROOT / "fmu_src"
 CACHE = BUILD / "fmu-cache"
@@ -89,14 +89,13 @@ def _direct_feedthrough(module) -> dict:
                 result[s.target.index] = result.get(s.target.index, set()) | deps
 
     run(kernel.body, set())
-    return {j: sorted(result.get(j, ())) for j in range(len(table.OUTPUT_SCALARS))}
+    return {j: sorted(result.get(j, ())) for j in range(module.interface.sizes["y"])}
 
 
-def _rows(config: dict, module) -> dict:
+def _rows(config: Configuration, module) -> dict:
     """The model variables in value-reference order, as template rows."""
     refs = table.value_references()
-    units = config["units"]
-    flat = table.flatten_config(config)
+    units, flat = config.units, config.flat
     feedthrough = _direct_feedthrough(module)
     rows = []
     for name, var, k in table.scalars(table.INPUTS + table.OUTPUTS + table.NUMERIC_PARAMETERS):
@@ -112,8 +111,10 @@ def _rows(config: dict, module) -> dict:
             row.update(variability="fixed", initial="exact", start=_number(flat[name]))
         rows.append(row)
     index = {r["name"]: i + 1 for i, r in enumerate(rows)}
-    for j, name in enumerate(table.OUTPUT_SCALARS):
-        rows[index[name] - 1]["dependencies"] = [index[table.INPUT_SCALARS[i]]
+    face = module.interface
+    inputs = face.scalars(face.inputs)
+    for j, name in enumerate(face.scalars(face.outputs)):
+        rows[index[name] - 1]["dependencies"] = [index[inputs[i]]
                                                  for i in feedthrough[j]]
     unit_var = table.BY_NAME["units"]
     rows.append(dict(name="units", vr=refs["units"], causality="local", variability="constant",
@@ -151,12 +152,11 @@ def _c_string(s: str) -> str:
     return json.dumps(s)  # a C string literal for ASCII text
 
 
-def configuration_id(config: dict) -> str:
+def configuration_id(config: Configuration) -> str:
     """The identity of a build's configuration (units and the start values of the record), as
     written into serialized FMU states: a state of another configuration is refused."""
-    flat = table.flatten_config(config)
-    text = json.dumps([config["units"], [(n, repr(float(flat[n])))
-                                         for n in table.PARAMETER_SCALARS]])
+    text = json.dumps([config.units, [(n, repr(v)) for n, v in
+                                      zip(table.PARAMETER_SCALARS, config.record)]])
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
@@ -165,17 +165,19 @@ def _names(kind: str, names) -> list:
             *(f"    {_c_string(n)}," for n in names), "};"]
 
 
-def _config_header(config: dict) -> str:
-    """eom_fmu_config.h: what the glue knows about the interface, from the variable table."""
+def _config_header(config: Configuration, module) -> str:
+    """eom_fmu_config.h: what the glue knows about the interface (the module's) and this
+    build's configuration."""
     refs = table.value_references()
-    record = table.PARAMETER_SCALARS
+    face = module.interface
+    inputs, outputs, states = (face.scalars(g) for g in (face.inputs, face.outputs, face.states))
+    record = face.scalars(face.parameters)
     first = {kind: refs[names[0]] for kind, names in
-             (("INPUT", table.INPUT_SCALARS), ("OUTPUT", table.OUTPUT_SCALARS),
-              ("PARAMETER", record))}
+             (("INPUT", inputs), ("OUTPUT", outputs), ("PARAMETER", record))}
     # the glue maps value references by range: make sure the table numbers them that way
-    expected = table.INPUT_SCALARS + table.OUTPUT_SCALARS + record + ["units"]
+    expected = inputs + outputs + record + ["units"]
     assert [refs[n] for n in expected] == list(range(len(expected)))
-    flat = table.flatten_config(config)
+    flat = config.flat
     integer = {n for n, v, _ in table.scalars(table.NUMERIC_PARAMETERS) if v.type == "Integer"}
     at = record.index
     lines = [
@@ -190,8 +192,8 @@ def _config_header(config: dict) -> str:
         f"#define FMU_VR_FIRST_PARAMETER {first['PARAMETER']}",
         f"#define FMU_VR_UNITS {refs['units']}",
         f"#define FMU_VR_TIME {len(refs)}",
-        f"/* units (Enumeration, a build-time constant): {config['units']} */",
-        f"#define FMU_UNITS {table.UNIT_SYSTEMS.index(config['units']) + 1}",
+        f"/* units (Enumeration, a build-time constant): {config.units} */",
+        f"#define FMU_UNITS {table.UNIT_SYSTEMS.index(config.units) + 1}",
         f"#define FMU_UNITS_ENGLISH {table.UNIT_SYSTEMS.index(table.UNIT_SYSTEMS[1]) + 1}",
         "/* record indices the glue reads: the sample, the mass clamp and the radius warning */",
         *(f"#define FMU_P_{n.upper()} {at(n)}" for n in
@@ -206,8 +208,7 @@ def _config_header(config: dict) -> str:
         "static const int fmu_parameter_is_integer[EOM_N_PARAMETERS] = {",
         "    " + ", ".join("1" if n in integer else "0" for n in record), "};",
         "", "/* names of the inputs, outputs and states, for the messages */",
-        *_names("input", table.INPUT_SCALARS), *_names("output", table.OUTPUT_SCALARS),
-        *_names("state", table.STATE_SCALARS),
+        *_names("input", inputs), *_names("output", outputs), *_names("state", states),
         "", f"#define FMU_N_LOG_CATEGORIES {len(LOG_CATEGORIES)}",
         *(f"#define FMU_LOG_{n[len('log'):].upper()} {i}"
           for i, (n, _) in enumerate(LOG_CATEGORIES)),
@@ -223,26 +224,26 @@ def _environment() -> jinja2.Environment:
                               undefined=jinja2.StrictUndefined, autoescape=True)
 
 
-def render(config: dict) -> dict:
-    """modelDescription.xml, documentation/index.html and sources/eom_fmu_config.h."""
+def render(config: Configuration, module) -> dict:
+    """modelDescription.xml, documentation/index.html and sources/eom_fmu_config.h of a
+    configuration and its runtime-mode module."""
     from generators.simulink import CAVEATS
-    module = build_module(config, folded=False)
     ctx = _rows(config, module)
-    sample_time = float(config["sample_time"])
+    sample_time = float(config.flat["sample_time"])
     ctx.update(
         id=table.MODEL_IDENTIFIER, block=table.BLOCK_NAME, simulink=table.SIMULINK_BLOCK,
-        guid=table.interface_guid(), units=config["units"], unit_systems=table.UNIT_SYSTEMS,
+        guid=table.interface_guid(), units=config.units, unit_systems=table.UNIT_SYSTEMS,
         unit_definitions=_unit_definitions(ctx["variables"]), log_categories=LOG_CATEGORIES,
         sources=SOURCES, step=repr(sample_time if sample_time > 0 else 0.01),
         outputs=[v for v in ctx["variables"] if v["causality"] == "output"],
         index={v["name"]: i + 1 for i, v in enumerate(ctx["variables"])},
-        config=config, simulink_caveats=[" ".join(c.split()).removeprefix("- ")
+        config=config.values, simulink_caveats=[" ".join(c.split()).removeprefix("- ")
                                           for c in CAVEATS.split("\n- ")])
     env = _environment()
     return {
         "modelDescription.xml": env.get_template("modelDescription.xml.jinja").render(**ctx),
         "documentation/index.html": env.get_template("index.html.jinja").render(**ctx),
-        "sources/eom_fmu_config.h": _config_header(config),
+        "sources/eom_fmu_config.h": _config_header(config, module),
     }
 
 
@@ -259,13 +260,14 @@ def compile_binary(sources: Path, library: Path, extra_flags=()) -> Path:
     return library
 
 
-def stage(config: dict, folder: Path) -> Path:
+def stage(config: Configuration, folder: Path) -> Path:
     """The unzipped FMU (modelDescription, sources, documentation, binary) in folder."""
     folder.mkdir(parents=True, exist_ok=True)
     sources = folder / "sources"
-    generate("c", config, sources, folded=False)
+    module = build_module(config, folded=False)  # one module for the sources and the texts
+    generate("c", module, sources)
     shutil.copy(FMU_SRC / GLUE, sources / GLUE)
-    for name, text in render(config).items():
+    for name, text in render(config, module).items():
         path = folder / name
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text)
@@ -283,11 +285,12 @@ def zip_folder(folder: Path, fmu: Path) -> Path:
     return fmu
 
 
-def cached_fmu(config: dict | None = None) -> Path:
-    """The FMU of a configuration in the build cache (built on first use, keyed by the
-    configuration and the generator and glue sources)."""
-    config, _ = configs.complete(config)
-    key = hashlib.sha256((json.dumps(config, sort_keys=True) + source_hash(FMU_SRC)).encode())
+def cached_fmu(config: Configuration | dict | None = None) -> Path:
+    """The FMU of a configuration (values by name are checked here) in the build cache, built
+    on first use, keyed by the configuration and the generator and glue sources."""
+    if not isinstance(config, Configuration):
+        config = Configuration.of(config)
+    key = hashlib.sha256((config.key + source_hash(FMU_SRC)).encode())
     cached = CACHE / key.hexdigest()[:16]
     fmu = cached / f"{table.MODEL_IDENTIFIER}.fmu"
     if not fmu.exists():
@@ -298,7 +301,8 @@ def cached_fmu(config: dict | None = None) -> Path:
     return fmu
 
 
-def build_fmu(config: dict | None = None, out_dir: Path | str | None = None) -> Path:
+def build_fmu(config: Configuration | dict | None = None,
+              out_dir: Path | str | None = None) -> Path:
     """Build the FMU for a configuration into out_dir (default build/); returns its path."""
     fmu = cached_fmu(config)
     out = Path(out_dir) if out_dir else BUILD
@@ -315,8 +319,8 @@ def add_arguments(parser: argparse.ArgumentParser):
 
 
 def main(args) -> int:
-    config, warnings = configs.load(args.config)
-    for w in warnings:
+    config = Configuration.load(args.config)
+    for w in config.warnings:
         print(f"warning: {w}")
     print(build_fmu(config, args.out))
     return 0

@@ -8,19 +8,18 @@ from functools import lru_cache
 from pathlib import Path
 
 from generators import targets
-from generators.model import config as configs
-from generators.model.kernels import build_module
+from generators.model.config import Configuration
+from generators.pipeline import build_module
 
 ROOT = Path(__file__).resolve().parent.parent
 BUILD = ROOT / "build"
 
 
-def generate(target: str, config: dict, out: Path | None = None, folded: bool = True) -> Path:
-    """Write the target's files for a complete config; returns the folder."""
-    module = targets.load(target)
+def generate(target: str, module, out: Path | None = None) -> Path:
+    """Write the target's files for an IR module (pipeline.build_module); returns the folder."""
     folder = Path(out) if out else BUILD / "generated" / target
     folder.mkdir(parents=True, exist_ok=True)
-    for name, text in module.render(build_module(config, folded)).items():
+    for name, text in targets.load(target).render(module).items():
         path = folder / name
         path.parent.mkdir(parents=True, exist_ok=True)
         if not path.exists() or path.read_text() != text:
@@ -44,14 +43,17 @@ def _source_hash(folders: tuple) -> str:
     return h.hexdigest()
 
 
-def built_harness(target: str, config: dict) -> list:
-    """Generate and build a software target's harness for a complete config, once per config
-    and generator source (cached under build/harnesses); returns its argv."""
-    key = hashlib.sha256((json.dumps(config, sort_keys=True) + source_hash()).encode())
+def built_harness(target: str, config: Configuration | dict) -> list:
+    """Generate and build a software target's harness for a configuration (values by name are
+    checked here), once per configuration and generator source (cached under
+    build/harnesses); returns its argv."""
+    if not isinstance(config, Configuration):
+        config = Configuration.of(config)
+    key = hashlib.sha256((config.key + source_hash()).encode())
     folder = BUILD / "harnesses" / target / key.hexdigest()[:16]
     stamp = folder / ".argv.json"
     if not stamp.exists():
-        generate(target, config, folder)
+        generate(target, build_module(config), folder)
         stamp.write_text(json.dumps(targets.load(target).harness(folder)))
     return json.loads(stamp.read_text())
 
@@ -64,19 +66,21 @@ def add_arguments(parser: argparse.ArgumentParser):
 
 
 def main(args) -> int:
-    config, warnings = configs.load(args.config)
-    for w in warnings:
+    config = Configuration.load(args.config)
+    for w in config.warnings:
         print(f"warning: {w}")
     # "all": the seven software targets (the six languages and Structured Text); the HDL
     # targets need a small planet (docs/hdl.md) and are asked for by name
     names = targets.SOFTWARE + targets.PLC if args.target == "all" else [args.target]
+    targets.load(names[0])  # an unknown target is refused before anything is built
+    module = build_module(config)
     for name in names:
         if name in targets.HDL:
             from generators.targets.hdl_ports import saturation_warning
-            warning = saturation_warning(config)
+            warning = saturation_warning(config.values)
             if warning:
                 print(f"warning: {warning}")
         out = Path(args.out) / name if args.out and len(names) > 1 else args.out
-        folder = generate(name, config, out)
+        folder = generate(name, module, out)
         print(f"{name}: {folder}")
     return 0

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from generators.targets.hdl_ports import OUTPUT_PORTS
+from generators.model.variables import interface
 
 SIMULATORS = {"verilog": ["iverilog"], "systemverilog": ["iverilog", "verilator"],
               "vhdl": ["ghdl"]}
@@ -104,12 +104,13 @@ def run(b: Build, samples: Path, observed: Path | None = None) -> Result:
     log = done.stdout + done.stderr
     expected = np.array([[int(v) for v in line.split()[9:]]
                          for line in samples.read_text().splitlines() if line.strip()],
-                        dtype=np.int64).reshape(-1, 55)
+                        dtype=np.int64).reshape(-1, interface().sizes["y"])
     got = np.array([[int(v) for v in line.split()] for line in
                     (observed.read_text().splitlines() if observed.exists() else [])
-                    if line.strip()], dtype=np.int64).reshape(-1, 55)
+                    if line.strip()], dtype=np.int64).reshape(-1, interface().sizes["y"])
     n = len(got)
     diff = np.abs(got - expected[:n])
-    worst = {p.name: int(diff[:, p.offset:p.offset + p.size].max(initial=0)) for p in OUTPUT_PORTS}
+    worst = {p.name: int(diff[:, p.offset:p.offset + p.size].max(initial=0))
+             for p in interface().outputs}
     passed = done.returncode == 0 and "PASS" in log and n == len(expected)
     return Result(b.simulator, passed, n, worst, seconds, log, got)

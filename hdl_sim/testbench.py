@@ -19,8 +19,9 @@ import numpy as np
 
 from generators import targets
 from generators.generate import BUILD, generate
+from generators.pipeline import build_module
 from generators.model import config as configs
-from generators.targets import hdl_ports as interface
+from generators.model.variables import interface as block_interface
 from generators.targets.printer import environment
 from hdl_sim import reference
 
@@ -61,14 +62,14 @@ def write_bench(target: str, config: dict, period: float, folder: Path,
     if target not in HDL_TARGETS:
         raise ValueError(f"unknown HDL target {target!r}; valid: {', '.join(HDL_TARGETS)}")
     folder = Path(folder)
-    generate(target, config, folder)
+    generate(target, build_module(config), folder)
     printer = getattr(targets.load(target), PRINTER[target])(None)
     template = "eom_tb.vhd.jinja" if target == "vhdl" else "eom_tb.v.jinja"
+    face = block_interface(config["units"])
     text = environment(TEMPLATES).get_template(template).render(
-        target=target, p=printer, tolerance=int(tolerance), inputs=interface.INPUT_PORTS,
-        outputs=interface.OUTPUT_PORTS, period=printer.literal(period),
-        n_inputs=sum(p.size for p in interface.INPUT_PORTS),
-        n_outputs=sum(p.size for p in interface.OUTPUT_PORTS))
+        target=target, p=printer, tolerance=int(tolerance), inputs=face.inputs,
+        outputs=face.outputs, period=printer.literal(period), n_inputs=face.sizes["u"],
+        n_outputs=face.sizes["y"])
     tb = folder / f"eom_tb.{SUFFIX[target]}"
     if not tb.exists() or tb.read_text() != text:
         tb.write_text(text)

@@ -14,7 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from generators.model.kernels import build_module
+from generators.pipeline import build_module
 from generators.model.variables import PARAMETER_SCALARS, default_config
 from generators.targets.c import lanes
 from pyfmi_wrap.core import N_INPUTS, N_STATES, compile_library, parameter_record

@@ -20,9 +20,10 @@ import numpy as np
 
 from generators.model import config as configs
 from generators.model.variables import (INPUT_SCALARS, OUTPUTS, OUTPUT_SCALARS,
-                                        PARAMETER_SCALARS, flatten_config, value_references)
+                                        PARAMETER_SCALARS, STATE_SCALARS, flatten_config,
+                                        value_references)
 
-N_INPUTS, N_OUTPUTS = len(INPUT_SCALARS), len(OUTPUT_SCALARS)
+N_INPUTS, N_OUTPUTS, N_STATES = len(INPUT_SCALARS), len(OUTPUT_SCALARS), len(STATE_SCALARS)
 VR = value_references()
 INPUT_VRS = [VR[n] for n in INPUT_SCALARS]
 OUTPUT_VRS = [VR[n] for n in OUTPUT_SCALARS]
@@ -217,11 +218,12 @@ class _CoreBackend:
                 + self.held.tobytes())
 
     def set_state(self, blob):
-        if len(blob) != 8 + 16 + (15 + N_OUTPUTS) * 8 or not blob.startswith(self.MAGIC):
+        held = 24 + 8 * N_STATES  # magic, time, hits, then the state and the held outputs
+        if len(blob) != held + 8 * N_OUTPUTS or not blob.startswith(self.MAGIC):
             raise ValueError("not a state of the core backend")
         self.time, self.hits = struct.unpack("<dq", blob[8:24])
-        self.core.state = np.frombuffer(blob[24:24 + 120], dtype=float)
-        self.held = np.frombuffer(blob[144:], dtype=float).copy()
+        self.core.state = np.frombuffer(blob[24:held], dtype=float)
+        self.held = np.frombuffer(blob[held:], dtype=float).copy()
 
     def close(self):
         pass

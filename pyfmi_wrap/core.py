@@ -14,18 +14,20 @@ from pathlib import Path
 import numpy as np
 
 from generators.generate import BUILD, generate
+from generators.pipeline import build_module
 from generators.model import config as configs
-from generators.model.variables import PARAMETER_SCALARS, default_config, flatten_config
+from generators.model.variables import PARAMETER_SCALARS, default_config, flatten_config, interface
 
-N_STATES, N_INPUTS, N_OUTPUTS = 15, 7, 55
+SIZES = interface().sizes
+N_STATES, N_INPUTS, N_OUTPUTS = SIZES["x"], SIZES["u"], SIZES["y"]
 
 CDEF = """
-typedef struct { double x[15]; ...; } eom_block;
+typedef struct { double x[%d]; ...; } eom_block;
 void eom_block_init(eom_block *b, const double p[]);
 void eom_block_outputs(const eom_block *b, const double u[], double y[]);
 void eom_block_update(eom_block *b, const double u[], double T);
 void eom_run(eom_block *b, long n, const double T[], const double u[], double y[], double x[]);
-"""
+""" % N_STATES
 
 # Drive one block through n samples in C: outputs and state at each sample, then the update.
 RUN_SOURCE = r"""
@@ -48,7 +50,7 @@ def compile_library(tag: str, source: str, cdef: str, flags: tuple = ()):
     """(ffi, lib) of the generated runtime-mode core plus ``source`` (declared by ``cdef``),
     compiled on first use into build/cffi/<tag>-<hash> and reused while the code is the same."""
     import cffi
-    src = generate("c", default_config(), BUILD / "cffi" / f"{tag}-src", folded=False)
+    src = generate("c", build_module(default_config(), folded=False), BUILD / "cffi" / f"{tag}-src")
     text = (src / "eom_core.c").read_text() + (src / "eom_core.h").read_text() + source
     key = hashlib.sha256((text + cdef + repr(flags)).encode()).hexdigest()[:12]
     folder = BUILD / "cffi" / f"{tag}-{key}"
@@ -114,7 +116,8 @@ class Core:
         self.lib.eom_block_update(self._block, self._doubles(u, N_INPUTS), float(T))
 
     def run(self, T, u, outputs=True, states=True):
-        """n samples at once: T (n,), u (n, 7) -> (y (n, 55) or None, x (n, 15) or None)."""
+        """n samples at once: T (n,), u (n, N_INPUTS) -> (y (n, N_OUTPUTS) or None, x (n,
+        N_STATES) or None)."""
         T = np.ascontiguousarray(T, dtype=float)
         u = np.ascontiguousarray(np.broadcast_to(u, (len(T), N_INPUTS)), dtype=float)
         y = np.empty((len(T), N_OUTPUTS)) if outputs else None

@@ -6,7 +6,6 @@ from pathlib import Path
 import numpy as np
 
 from generators import generate
-from generators.model import config as configs
 
 
 def write_stimulus(path: Path, rows) -> Path:
@@ -24,7 +23,7 @@ def read_outputs(path: Path) -> np.ndarray:
 
 def built_harness(target: str, values: dict) -> list:
     """The harness argv of a target for a config given by parameter values (defaults filled)."""
-    return generate.built_harness(target, configs.complete(values)[0])
+    return generate.built_harness(target, values)
 
 
 def run_target(target: str, values: dict, rows, workdir: Path, timeout=900) -> np.ndarray:

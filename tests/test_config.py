@@ -10,7 +10,7 @@ import pytest
 
 from generators.model import rules
 from generators.model.config import ConfigError, complete
-from generators.model.kernels import build_module
+from generators.pipeline import build_module
 from generators import ir
 from tests.scenarios import ASYMMETRIC_EMPTY, ASYMMETRIC_FULL
 
@@ -87,8 +87,8 @@ def test_generation_is_deterministic(tmp_path):
     from generators.generate import generate
     config, _ = complete({"initial_mass": 1.3})
     for target in ("python", "c"):
-        a = generate(target, config, tmp_path / "a" / target)
-        b = generate(target, config, tmp_path / "b" / target)
+        a = generate(target, build_module(config), tmp_path / "a" / target)
+        b = generate(target, build_module(config), tmp_path / "b" / target)
         for f in a.iterdir():
             assert f.read_bytes() == (b / f.name).read_bytes()
 
@@ -108,7 +108,7 @@ def test_generate_all_writes_the_seven_software_targets(tmp_path):
 def test_headers_say_what_generated_them_and_the_arithmetic_caveat(target, needle, tmp_path):
     from generators.generate import generate
     config, _ = complete({"initial_mass": 1.25})
-    folder = generate(target, config, tmp_path)
+    folder = generate(target, build_module(config), tmp_path)
     text = "\n".join(p.read_text() for p in sorted(folder.rglob("*")) if p.is_file())
     assert "python build.py generate --target " + target in text
     import re

@@ -9,7 +9,7 @@ import subprocess
 
 import pytest
 
-from generators.model.kernels import build_module
+from generators.pipeline import build_module
 from generators.model.variables import default_config
 from generators.targets import cpp, rust
 

@@ -12,8 +12,12 @@ import numpy as np
 import pytest
 
 from generators.model import config as configs
-from generators.targets.hdl_ports import CODE_MAX, CODE_MIN, OUTPUT_PORTS
+from generators.model.variables import interface
+from generators.targets.hdl_ports import CODE_MAX, CODE_MIN
+
+OUTPUT_PORTS = interface().outputs
 from generators.generate import BUILD, generate
+from generators.pipeline import build_module
 from hdl_sim import runners
 from hdl_sim.quantise import to_codes
 from hdl_sim.testbench import sample_period, write_bench, write_samples
@@ -96,7 +100,7 @@ def test_reset_mid_run(target, simulator, builds):
 @pytest.mark.parametrize("target,suffix", [("verilog", "v"), ("systemverilog", "sv")])
 def test_verilator_lint_clean(target, suffix):
     config, _ = configs.complete(SMALL_TUMBLING.config)
-    folder = generate(target, config, WORK / "lint" / target)
+    folder = generate(target, build_module(config), WORK / "lint" / target)
     done = runners._run(["verilator", "--lint-only", "-Wall", f"eom_core.{suffix}"], folder)
     assert done.returncode == 0 and not done.stderr.strip(), done.stderr
 

@@ -11,7 +11,7 @@ from generators import ir
 from generators.ir import (ArgRef, Array, Assign, BinOp, Call, Const, If, Kernel, Loop, Select,
                            Var)
 from generators.model.config import complete
-from generators.model.kernels import build_module
+from generators.pipeline import build_module
 from generators.targets.c import CPrinter
 from generators.targets.matlab import MatlabPrinter
 from generators.targets.scopes import placements

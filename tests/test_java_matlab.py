@@ -144,7 +144,7 @@ def test_matlab_block_api():
 @pytest.mark.parametrize("target", [java, matlab])
 def test_runtime_parameters_are_refused(target):
     from generators.model import config
-    from generators.model.kernels import build_module
+    from generators.pipeline import build_module
     with pytest.raises(ValueError, match="folded parameters only"):
         target.render(build_module(config.complete({})[0], folded=False))
 
@@ -155,8 +155,8 @@ def test_java_methods_fit_the_jit(tmp_path):
     import re
     import subprocess
     from generators.generate import generate
-    from generators.model.config import complete
-    folder = generate("java", complete({})[0], tmp_path / "src")
+    from generators.pipeline import build_module
+    folder = generate("java", build_module({}), tmp_path / "src")
     subprocess.run(["javac", "-d", str(tmp_path / "classes"), *map(str, (folder / "eom6dof").glob("*.java"))],
                    check=True)
     listing = subprocess.run(["javap", "-c", "-p", "-cp", str(tmp_path / "classes"), "eom6dof.Block"],

@@ -11,7 +11,7 @@ import pytest
 from generators import ir
 from generators.ir import ArgRef, Assign, Call, Const, If, Loop, Select, Var
 from generators.model.config import complete
-from generators.model.kernels import build_module, fuse_sin_cos
+from generators.pipeline import build_module, fuse_sin_cos
 from generators.optimize import eliminate_common_subexpressions as cse
 from generators.targets import c as c_target
 from tests.scenarios import SOFTWARE_SCENARIOS

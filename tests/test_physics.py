@@ -12,6 +12,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from generators.generate import generate
+from generators.pipeline import build_module
 from generators.model import config as configs
 from generators.model.variables import OUTPUT_SCALARS, STATE_SCALARS
 from pyfmi_wrap.core import Core
@@ -57,7 +58,7 @@ def free_run(substeps, samples, python=False):
 def python_block(values):
     config, _ = configs.complete(values)
     import tempfile
-    folder = generate("python", config, tempfile.mkdtemp())
+    folder = generate("python", build_module(config), tempfile.mkdtemp())
     spec = importlib.util.spec_from_file_location("eom6dof_block_test", folder / "eom6dof_block.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

@@ -7,6 +7,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from generators.generate import BUILD, generate
+from generators.pipeline import build_module
 from generators.model.config import complete
 from generators.model.variables import PARAMETER_SCALARS, default_config, flatten_config
 from pyfmi_wrap.core import Core
@@ -51,8 +52,8 @@ def stimuli(draw, max_rows=12):
 
 
 def runtime_python():
-    folder = generate("python", default_config(), BUILD / "test-targets" / "python-runtime",
-                      folded=False)
+    folder = generate("python", build_module(default_config(), folded=False),
+                      BUILD / "test-targets" / "python-runtime")
     spec = importlib.util.spec_from_file_location("eom6dof_runtime", folder / "eom6dof_block.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

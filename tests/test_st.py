@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from generators.model.variables import OUTPUTS
+from generators.model.variables import MODEL_IDENTIFIER, OUTPUTS
 from generators.targets import st
 from tests import st_interpreter as sti
 from tests.scenarios import SOFTWARE_SCENARIOS
@@ -32,7 +32,7 @@ def _generate(config: dict, out: Path) -> Path:
     subprocess.run([sys.executable, str(ROOT / "build.py"), "generate", "--target", "st",
                     "--config", str(config_file), "--out", str(out)], check=True, cwd=ROOT,
                    capture_output=True, text=True)
-    return out / f"{st.BLOCK}.st"
+    return out / f"{MODEL_IDENTIFIER}.st"
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +48,7 @@ def generated(tmp_path_factory):
 
 def run_block(program: sti.Program, rows) -> np.ndarray:
     """Call the block once per stimulus row: 55 outputs, then the 15 states after the call."""
-    block = program.instance(st.BLOCK)
+    block = program.instance(MODEL_IDENTIFIER)
     out = []
     for r in rows:
         block(T_sample=r[0], F=r[1:4], M=r[4:7], m_dot=r[7])
@@ -77,7 +77,7 @@ def test_reset_restarts_at_the_initial_state(generated):
     rows = SOFTWARE_SCENARIOS[0].rows(3)
     program = sti.Program(text, tree)
     first = run_block(program, rows[:1])
-    block = program.instance(st.BLOCK)
+    block = program.instance(MODEL_IDENTIFIER)
     for r in rows:
         block(T_sample=r[0], F=r[1:4], M=r[4:7], m_dot=r[7])
     block(RESET=True, T_sample=rows[0][0], F=rows[0][1:4], M=rows[0][4:7], m_dot=rows[0][7])
@@ -90,7 +90,7 @@ def test_only_standard_functions(generated):
     _, text, tree = generated[SOFTWARE_SCENARIOS[0].name]
     program = sti.Program(text, tree)
     assert {p.upper() for p in program.pous} == {
-        st.BLOCK.upper(), "EOM_MIN", "EOM_MAX", "EOM_SIN", "EOM_COS", "EOM_ATAN2", "EOM_ASIN"}
+        MODEL_IDENTIFIER.upper(), "EOM_MIN", "EOM_MAX", "EOM_SIN", "EOM_COS", "EOM_ATAN2", "EOM_ASIN"}
 
 
 def _body(text: str, node) -> str:
@@ -99,7 +99,7 @@ def _body(text: str, node) -> str:
 
 def test_plcopen_xml_carries_the_same_pous(generated):
     folder, text, tree = generated[SOFTWARE_SCENARIOS[0].name]
-    root = ET.parse(folder / f"{st.BLOCK}.xml").getroot()
+    root = ET.parse(folder / f"{MODEL_IDENTIFIER}.xml").getroot()
     assert root.tag == f"{TC6}project"
     pous = {p.get("name"): p for p in root.iter(f"{TC6}pou")}
     assert list(pous) == [str(item.name) for item in tree.items]

@@ -230,6 +230,7 @@ class Module:
     folded: bool
     config: dict           # the parameter values (for file headers)
     derived: list = field(default_factory=list)  # runtime mode: (name, expr) of derived constants
+    interface: object = None  # an ir.Interface: what the kernels' arrays hold, by name
 
     def kernel(self, name: str) -> Kernel:
         for k in self.kernels:

@@ -7,14 +7,16 @@ tensor that is not symmetric or not physical) are warnings.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import reprlib
+from dataclasses import dataclass
 from pathlib import Path
 
 from generators.model import rules
-from generators.model.variables import (BY_NAME, PARAMETERS, UNIT_SYSTEMS, default_config,
-                                        flatten_config)
+from generators.model.variables import (BY_NAME, PARAMETER_SCALARS, PARAMETERS, UNIT_SYSTEMS,
+                                        default_config, flatten_config)
 
 SHOWN = 80  # characters of a value an error message quotes: a 1 MiB value is not a message
 
@@ -185,3 +187,36 @@ def load(path: str | Path | None) -> tuple[dict, list]:
     if not isinstance(values, dict):
         raise ConfigError(f"config {path} must be a JSON object of parameter values")
     return complete(values)
+
+
+@dataclass(frozen=True)
+class Configuration:
+    """A configuration checked, completed and flattened once, where it enters (build.py's
+    commands, the CLI, pyfmi_wrap): what flows down a build to every consumer."""
+    values: dict     # parameter values by variable name, the JSON shape, complete and coerced
+    warnings: tuple  # what was accepted but is worth saying
+    flat: dict       # scalar name -> value of the numeric parameters
+
+    @classmethod
+    def of(cls, values: dict | None = None) -> "Configuration":
+        config, warnings = complete(values)
+        return cls(config, tuple(warnings), flatten_config(config))
+
+    @classmethod
+    def load(cls, path: str | Path | None) -> "Configuration":
+        config, warnings = load(path)
+        return cls(config, tuple(warnings), flatten_config(config))
+
+    @property
+    def units(self) -> str:
+        return self.values["units"]
+
+    @property
+    def record(self) -> list:
+        """The runtime parameter record, in PARAMETER_SCALARS order."""
+        return [float(self.flat[n]) for n in PARAMETER_SCALARS]
+
+    @property
+    def key(self) -> str:
+        """A digest of the values: what caches and the FMU's identity are keyed on."""
+        return hashlib.sha256(json.dumps(self.values, sort_keys=True).encode()).hexdigest()

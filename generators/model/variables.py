@@ -10,6 +10,8 @@ import hashlib
 import math
 from dataclasses import dataclass
 
+from generators.ir.interface import Group, Interface
+
 BLOCK_NAME = "EOM 6DOF Simple Variable Mass ECEF Quaternion"
 MODEL_IDENTIFIER = "EOM_6DOF_Simple_Variable_Mass_ECEF_Quaternion"
 SIMULINK_BLOCK = "aerolib6dof2/Simple Variable Mass 6DOF\nECEF (Quaternion)"
@@ -148,8 +150,16 @@ OUTPUT_SCALARS = [n for n, _, _ in scalars(OUTPUTS)]
 PARAMETER_SCALARS = [n for n, _, _ in scalars(NUMERIC_PARAMETERS)]
 assert len(INPUT_SCALARS) == 7 and len(OUTPUT_SCALARS) == 55
 
-STATE = [("Vb", 3), ("wb", 3), ("q", 4), ("Xf", 3), ("LG", 1), ("m", 1)]
-STATE_SCALARS = [f"{n}[{i + 1}]" if k > 1 else n for n, k in STATE for i in range(k)]
+STATES = [
+    Variable("Vb", "state", V3, "velocity", "Velocity relative to the planet, body axes"),
+    Variable("wb", "state", V3, "angular_rate", "Body rates relative to inertial space"),
+    Variable("q", "state", (4,), "none",
+             "Attitude quaternion ECEF to body, scalar first (never renormalised)"),
+    Variable("Xf", "state", V3, "length", "Planet-fixed (ECEF) position"),
+    Variable("LG", "state", (), "angle", "Celestial longitude of Greenwich"),
+    Variable("m", "state", (), "mass", "Mass"),
+]
+STATE_SCALARS = [n for n, _, _ in scalars(STATES)]
 assert len(STATE_SCALARS) == 15
 
 
@@ -186,3 +196,19 @@ def interface_guid() -> str:
                  for v in VARIABLES]) + repr(value_references())
     h = hashlib.sha256(text.encode()).hexdigest()
     return "{%s-%s-%s-%s-%s}" % (h[:8], h[8:12], h[12:16], h[16:20], h[20:32])
+
+
+def _groups(variables, units: str) -> tuple:
+    out, offset = [], 0
+    for v in variables:
+        out.append(Group(v.name, v.shape, offset, tuple(unit_of(v, k, units) for k in range(v.size)),
+                         v.description))
+        offset += v.size
+    return tuple(out)
+
+
+def interface(units: str = UNIT_SYSTEMS[0], rules=()) -> Interface:
+    """The block's interface as the IR module carries it (units: the unit system's labels;
+    rules: the RuleText of each check_parameters status)."""
+    return Interface(MODEL_IDENTIFIER, BLOCK_NAME, _groups(INPUTS, units), _groups(STATES, units),
+                     _groups(OUTPUTS, units), _groups(NUMERIC_PARAMETERS, units), tuple(rules))

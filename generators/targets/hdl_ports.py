@@ -1,13 +1,11 @@
-"""What the three HDL targets share: the Q16.16 port table, the sample period and the header.
+"""What the three HDL targets share: the Q16.16 port format, the sample period and the header.
 
 The cores compute in ``real`` (simulation only) and meet the outside world at signed 32-bit
-Q16.16 ports (value = integer / 2**16). The VHDL and SystemVerilog targets import this module.
+Q16.16 ports (value = integer / 2**16), one port per group of the module's interface inputs and
+outputs (a 3x3 matrix is one port of 9 elements, row-major).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from generators.model.variables import INPUTS, OUTPUTS
 from generators.targets.printer import header_lines, wrap_comment
 
 WIDTH = 32           # bits of every port element
@@ -18,25 +16,6 @@ CODE_MIN = -(1 << (WIDTH - 1))
 DEFAULT_PERIOD = 0.01  # T_SAMPLE when the configuration inherits its step (sample_time <= 0)
 
 
-@dataclass(frozen=True)
-class Port:
-    name: str
-    size: int      # elements (a 3x3 matrix is 9, row-major)
-    offset: int    # index of element 0 in the kernel's u or y array
-    description: str
-    elements: tuple  # scalar names, e.g. ("DCM_bi[1,1]", ...)
-
-
-def _ports(variables) -> list:
-    out, offset = [], 0
-    for v in variables:
-        out.append(Port(v.name, v.size, offset, v.description, tuple(v.scalar_names())))
-        offset += v.size
-    return out
-
-
-INPUT_PORTS = _ports(INPUTS)
-OUTPUT_PORTS = _ports(OUTPUTS)
 
 
 def sample_period(module) -> float:
@@ -45,8 +24,14 @@ def sample_period(module) -> float:
     return ts if ts > 0 else DEFAULT_PERIOD
 
 
+def ports(module) -> tuple:
+    """(input ports, output ports) of a module: its interface's groups."""
+    return list(module.interface.inputs), list(module.interface.outputs)
+
+
 def header(module, target: str, prefix: str, layout: str) -> list:
     """The generated file's comment: provenance plus the port contract."""
+    inputs, outputs = ports(module)
     lines = header_lines(module, target) + [
         "Simulation model: the core computes in real (IEEE doubles) and is not synthesisable.",
         "Ports: clk; rst (synchronous, active high: loads the initial state, clears the outputs "
@@ -65,9 +50,9 @@ def header(module, target: str, prefix: str, layout: str) -> list:
         "the HDL targets are meant for small planets (tests use a 2 km one); the full-size "
         "planet is the software targets' job.",
         "Inputs, in order: " + "; ".join(f"{p.name}[{p.size}] {p.description}"
-                                         for p in INPUT_PORTS) + ".",
+                                         for p in inputs) + ".",
         "Outputs, in order: " + "; ".join(f"{p.name}[{p.size}] {p.description}"
-                                          for p in OUTPUT_PORTS) + ".",
+                                          for p in outputs) + ".",
     ]
     return wrap_comment(lines, prefix)
 

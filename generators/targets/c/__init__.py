@@ -4,8 +4,6 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-from generators.model import rules
-from generators.model.variables import PARAMETER_SCALARS
 from generators.targets.printer import Printer, environment, header_lines, wrap_comment
 
 TEMPLATES = Path(__file__).parent / "templates"
@@ -28,17 +26,13 @@ class CPrinter(Printer):
         return [a.name for a in k.arrays if not a.output and a.name not in read]
 
 
-def _rule_table():
-    index = {n: i for i, n in enumerate(PARAMETER_SCALARS)}
-    return [dict(parameter=r.parameter, text=r.text, scalar=index.get(r.scalar, -1))
-            for r in rules.RULES]
-
-
 def render(module) -> dict:
     p = CPrinter(module)
     env = environment(TEMPLATES)
     ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "c"), " * "),
-               natives=p.natives_used(), rules=_rule_table(), parameters=PARAMETER_SCALARS)
+               natives=p.natives_used(), rules=module.interface.rules,
+               parameters=module.interface.scalars(module.interface.parameters),
+               sizes=module.interface.sizes)
     names = ("eom_core.h", "eom_core.c") + (("harness.c",) if module.folded else ())
     return {name: env.get_template(name + ".jinja").render(**ctx) for name in names}
 

@@ -83,7 +83,7 @@ def render(module: ir.Module) -> dict:
     p = JavaPrinter(module)
     env = environment(TEMPLATES)
     kernels = {k.name: p.kernel_name(k) for k in module.kernels}
-    ctx = dict(module=module, p=p, kernels=kernels, package=PACKAGE,
+    ctx = dict(module=module, p=p, kernels=kernels, package=PACKAGE, sizes=module.interface.sizes,
                natives=p.natives_used(), header=wrap_comment(header_lines(module, "java"), " * "))
     return {f"{PACKAGE}/{name}.java": env.get_template(f"{name}.java.jinja").render(**ctx)
             for name in ("Block", "Harness")}

@@ -78,11 +78,12 @@ def render(module: ir.Module) -> dict:
         result = next(n for n in ("result", "result_", "result__") if n not in f.locals)
         files[p.function_name(f.name) + ".m"] = env.get_template("function.m.jinja").render(
             p=p, f=f, result=result, header=header)
+    sizes = module.interface.sizes
     for name in ("init", "inputs", "outputs", "derivatives", "update", "harness"):
         files[PREFIX + name + ".m"] = env.get_template(name + ".m.jinja").render(
-            p=p, k=kernels, header=header, prefix=PREFIX)
+            p=p, k=kernels, header=header, prefix=PREFIX, sizes=sizes)
     files["run_" + PREFIX + "harness.m"] = env.get_template("run_harness.m.jinja").render(
-        header=header, prefix=PREFIX)
+        header=header, prefix=PREFIX, sizes=sizes)
     return files
 
 

@@ -40,7 +40,8 @@ def _nonzero_literal(text: str) -> bool:
 def render(module) -> dict:
     p = PythonPrinter(module)
     env = environment(TEMPLATES)
-    ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "python"), "# "))
+    ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "python"), "# "),
+               sizes=module.interface.sizes)
     return {"eom6dof_block.py": env.get_template("block.py.jinja").render(**ctx),
             "harness.py": env.get_template("harness.py.jinja").render(**ctx)}
 

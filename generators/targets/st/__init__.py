@@ -13,11 +13,9 @@ from pathlib import Path
 
 from generators import ir
 from generators.ir import ArgRef
-from generators.model.variables import INPUTS, MODEL_IDENTIFIER, OUTPUTS, STATE_SCALARS
 from generators.targets.printer import RESERVED, Printer, environment, header_lines
 
 TEMPLATES = Path(__file__).parent / "templates"
-BLOCK = MODEL_IDENTIFIER
 SAMPLE_LENGTH = "T_sample"  # the kernels' T; a bare T is the TIME literal prefix in some lexers
 RESULT = " result"  # the variable a FUNCTION's result is assigned to: printed as its name
 
@@ -124,10 +122,11 @@ class STPrinter(Printer):
     natives = {"sqrt": "SQRT", "abs": "ABS", "min": "EOM_MIN", "max": "EOM_MAX"}
     statement_end = ";"
     lowers_selects = True
-    elements = {"u": _port_elements(INPUTS), "y": _port_elements(OUTPUTS)}
-
     def __init__(self, module):
         super().__init__(module)
+        face = module.interface
+        self.block_name = face.identifier
+        self.elements = {"u": _port_elements(face.inputs), "y": _port_elements(face.outputs)}
         self.scope = Scope(())
         self.counters: list = []
 
@@ -207,7 +206,7 @@ class STPrinter(Printer):
         return out
 
     def pou_names(self) -> list:
-        return ([self.natives["min"], self.natives["max"], BLOCK]
+        return ([self.natives["min"], self.natives["max"], self.block_name]
                 + [self.function_name(f.name) for f in self.module.functions])
 
     def function(self, f: ir.Function) -> Pou:
@@ -220,31 +219,32 @@ class STPrinter(Printer):
                    lines, "LREAL")
 
     def block(self) -> Pou:
-        kernels = {k.name: k for k in self.module.kernels}
-        init, outputs, update = kernels["initialize"], kernels["outputs"], kernels["update"]
+        face = self.module.interface
+        init, outputs, update = (self.module.kernel(n) for n in ("initialize", "outputs", "update"))
+        states = face.scalars(face.states)
         inputs = [Declaration("RESET", "BOOL", doc="TRUE: restart at the initial state first"),
-                  *_port_declarations(INPUTS),
+                  *_port_declarations(face.inputs),
                   Declaration(SAMPLE_LENGTH, "LREAL",
                               doc="Sample length in s (the configured sample_time when > 0)")]
-        state = [Declaration("x", "LREAL", ((0, len(STATE_SCALARS) - 1),),
-                             doc="State: " + " ".join(STATE_SCALARS)),
+        state = [Declaration("x", "LREAL", ((0, len(states) - 1),),
+                             doc="State: " + " ".join(states)),
                  Declaration("initialized", "BOOL", init="FALSE")]
-        interface = inputs + _port_declarations(OUTPUTS) + state
+        interface = inputs + _port_declarations(face.outputs) + state
         self.start_pou(self.pou_names() + [d.name for d in interface] + ["x_next"])
         lines = ["IF RESET OR NOT initialized THEN"]
         lines += self.lines(init.body, init.arrays, 1)
         lines += ["    initialized := TRUE;", "END_IF;"]
         lines += self.lines(outputs.body, outputs.arrays, 0)
         lines += self.lines(update.body, update.arrays, 0)
-        lines += [f"x[{i}] := x_next[{i}];" for i in range(len(STATE_SCALARS))]
+        lines += [f"x[{i}] := x_next[{i}];" for i in range(len(states))]
         names = list(dict.fromkeys(outputs.locals + update.locals))
-        temps = [Declaration("x_next", "LREAL", ((0, len(STATE_SCALARS) - 1),),
+        temps = [Declaration("x_next", "LREAL", ((0, len(states) - 1),),
                              doc="The state after this sample")] + self.locals(names)
-        doc = ("EOM 6DOF Simple Variable Mass ECEF Quaternion. Call once per sample: the outputs "
+        doc = (f"{face.title}. Call once per sample: the outputs "
                "are those at the start of the sample (from the state and these inputs), then the "
                "state advances by one sample of length T with the inputs held.")
-        return Pou(BLOCK, "FUNCTION_BLOCK", doc,
-                   [("VAR_INPUT", inputs), ("VAR_OUTPUT", _port_declarations(OUTPUTS)),
+        return Pou(self.block_name, "FUNCTION_BLOCK", doc,
+                   [("VAR_INPUT", inputs), ("VAR_OUTPUT", _port_declarations(face.outputs)),
                     ("VAR", state), ("VAR_TEMP", temps)], lines)
 
     def pous(self) -> list:
@@ -266,9 +266,10 @@ def render(module) -> dict:
             raise ValueError(f"{pou.name}: body cannot go into an XML CDATA section")
     env = environment(TEMPLATES)
     env.filters["comment"] = comment
-    ctx = dict(pous=pous, header=header_lines(module, "st"), project=BLOCK)
-    return {f"{BLOCK}.st": env.get_template("pous.st.jinja").render(**ctx),
-            f"{BLOCK}.xml": env.get_template("pous.xml.jinja").render(**ctx)}
+    name = module.interface.identifier
+    ctx = dict(pous=pous, header=header_lines(module, "st"), project=name)
+    return {f"{name}.st": env.get_template("pous.st.jinja").render(**ctx),
+            f"{name}.xml": env.get_template("pous.xml.jinja").render(**ctx)}
 
 
 def harness(folder: Path) -> list:

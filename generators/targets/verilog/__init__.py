@@ -66,20 +66,26 @@ class VerilogPrinter(Printer):
         return [f"i{d}" for d in range(ir.loop_depth(body))]
 
     def check_names(self):
-        arrays = [f"{a}_{i}" for a, n in (("x", 15), ("u", 7), ("y", 55), ("x_next", 15))
-                  for i in range(n)]
-        ports = [p.name for p in interface.INPUT_PORTS + interface.OUTPUT_PORTS]
+        arrays = [f"{a}_{i}" for a, n in array_sizes(self.module) for i in range(n)]
+        ports = [p.name for group in interface.ports(self.module) for p in group]
         interface.check_unique(arrays + ports + self.sample_locals()
                                + self.loop_vars(self.kernel("update").body)
                                + ["clk", "rst", "start", "done", "T_SAMPLE"])
+
+
+def array_sizes(module) -> list:
+    """(array, elements) of the arrays the one clocked process holds as scalars."""
+    sizes = module.interface.sizes
+    return [("x", sizes["x"]), ("u", sizes["u"]), ("y", sizes["y"]), ("x_next", sizes["x"])]
 
 
 def context(module, printer: VerilogPrinter, target: str, layout: str) -> dict:
     if not module.folded:
         raise ValueError(f"the {target} target prints folded parameters only")
     printer.check_names()
-    return dict(module=module, p=printer, inputs=interface.INPUT_PORTS,
-                outputs=interface.OUTPUT_PORTS, period=ir.literal(interface.sample_period(module)),
+    inputs, outputs = interface.ports(module)
+    return dict(module=module, p=printer, inputs=inputs, outputs=outputs,
+                sizes=module.interface.sizes, period=ir.literal(interface.sample_period(module)),
                 natives=printer.natives_used(), header=interface.header(module, target, "// ",
                                                                           layout))
 

@@ -21,6 +21,7 @@ from pathlib import Path
 from generators import ir
 from generators.targets.printer import PREC, Printer, environment
 from generators.targets import hdl_ports as interface
+from generators.targets.verilog import array_sizes
 
 TEMPLATES = Path(__file__).parent / "templates"
 IDENTIFIER = re.compile(r"^[A-Za-z](_?[A-Za-z0-9])*$")
@@ -99,9 +100,8 @@ class VhdlPrinter(Printer):
         for n in outputs.locals + update.locals + self.temporaries:
             if self.var(n) not in names:
                 names.append(self.var(n))
-        arrays = [f"{a}_{i}" for a, n in (("x", 15), ("u", 7), ("y", 55), ("x_next", 15))
-                  for i in range(n)]
-        ports = [p.name for p in interface.INPUT_PORTS + interface.OUTPUT_PORTS]
+        arrays = [f"{a}_{i}" for a, n in array_sizes(self.module) for i in range(n)]
+        ports = [p.name for group in interface.ports(self.module) for p in group]
         interface.check_unique(arrays + names + ports
                                + ["clk", "rst", "start", "done", "T_SAMPLE", "sample"])
         return dict(outputs=out_body, integrate=up_body, variables=names)
@@ -117,7 +117,8 @@ def render(module) -> dict:
         raise ValueError("the vhdl target prints folded parameters only")
     p = VhdlPrinter(module)
     env = environment(TEMPLATES)
-    ctx = dict(module=module, p=p, inputs=interface.INPUT_PORTS, outputs=interface.OUTPUT_PORTS,
+    inputs, outputs = interface.ports(module)
+    ctx = dict(module=module, p=p, inputs=inputs, outputs=outputs, sizes=module.interface.sizes,
                period=p.literal(interface.sample_period(module)), natives=p.natives_used(),
                header=interface.header(module, "vhdl", "-- ", LAYOUT))
     return {"eom_core.vhd": env.get_template("eom_core.vhd.jinja").render(**ctx)}

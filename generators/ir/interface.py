@@ -1,0 +1,67 @@
+"""What a module's kernels read and write, by name: the module's interface.
+
+Printers, templates, the HDL port tables, the FMU generator and the Python API read names,
+sizes, units and descriptions from here instead of knowing the block: a kernel array ``u``,
+``x``, ``y`` or ``p`` is laid out as its groups, in order.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Group:
+    """A named run of an array's elements: a port, a state or a parameter (matrices
+    row-major)."""
+    name: str
+    shape: tuple      # () a scalar, (n,) a vector, (3, 3) a matrix
+    offset: int       # index of its first element in the array
+    units: tuple      # each element's unit in the configuration's unit system ("" none)
+    description: str
+
+    @property
+    def size(self) -> int:
+        return math.prod(self.shape) if self.shape else 1
+
+    def scalar_names(self) -> list:
+        if not self.shape:
+            return [self.name]
+        if len(self.shape) == 1:
+            return [f"{self.name}[{i + 1}]" for i in range(self.shape[0])]
+        return [f"{self.name}[{i + 1},{j + 1}]" for i in range(self.shape[0])
+                for j in range(self.shape[1])]
+
+
+@dataclass(frozen=True)
+class RuleText:
+    """What status k of the check_parameters kernel means: the parameter, the record index of
+    the value it quotes (-1: the whole parameter) and the rule."""
+    parameter: str
+    scalar: int
+    text: str
+
+
+@dataclass(frozen=True)
+class Interface:
+    identifier: str   # the model identifier (file and type names)
+    title: str        # the block's name
+    inputs: tuple     # groups of u
+    states: tuple     # groups of x
+    outputs: tuple    # groups of y
+    parameters: tuple  # groups of the parameter record p (runtime mode)
+    rules: tuple = ()  # RuleText of each check_parameters status, 1-based
+
+    @staticmethod
+    def scalars(groups) -> list:
+        return [n for g in groups for n in g.scalar_names()]
+
+    @staticmethod
+    def size(groups) -> int:
+        return sum(g.size for g in groups)
+
+    @property
+    def sizes(self) -> dict:
+        """Elements of each kernel array: u, x, y, p."""
+        return {"u": self.size(self.inputs), "x": self.size(self.states),
+                "y": self.size(self.outputs), "p": self.size(self.parameters)}

@@ -1,0 +1,181 @@
+"""The compiler's passes and their order: from the model's kernels to the module a printer
+prints. Each step's input is the previous step's output:
+
+1. model      generators/model: the equations as kernels (initialize, derivatives, outputs,
+              update) and the elementary functions, written against the IR builder;
+2. parameters folded: every parameter becomes its constant and every parameter-only subtree
+              its value (the initial state is evaluated whole), as the exported code wants;
+              runtime: parameters are read from a record ``p`` (FMU scalar order), parameter-
+              only subtrees are hoisted into derived constants ``d`` that ``prepare`` fills
+              once, and ``check_parameters`` reports the first broken rule, as the FMU needs;
+3. speed      common subexpressions (generators/optimize.py);
+4. (the derivative pass of Model Exchange goes here: it needs the elementary functions as
+              calls, so it runs before step 5 inlines any of them);
+5. speed      sin and cos of one angle from one argument reduction (fuse_sin_cos);
+6. lowering   per target, when it prints (Printer.lowered: selects as ifs where a language has
+              no conditional expression).
+
+Both parameter modes run the same operations on the same values, so they give the same
+doubles; no pass does algebra, so optimised and unoptimised modules give the same doubles too.
+"""
+from __future__ import annotations
+
+from generators import ir
+from generators.ir import ArgRef, Array, Assign, Builder, Kernel, Module, Param, Var
+from generators.model import elementary
+from generators.model.kernels import (block_kernels, check_kernel, elementary_functions,
+                                      rule_texts)
+from generators.model.config import Configuration
+from generators.model.variables import PARAMETER_SCALARS, default_config, interface
+from generators.optimize import optimize_module
+
+
+def build_module(config: Configuration | dict, folded: bool = True,
+                 optimize: bool = True) -> Module:
+    """The IR module of a configuration (a Configuration, or values by variable name, which
+    are checked here). Build it once and hand it to every consumer.
+
+    optimize=False skips the speed passes (steps 3 and 5; to check and measure them)."""
+    if not isinstance(config, Configuration):
+        config = Configuration.of(config)
+    values = config.flat
+    functions = elementary_functions()
+    for f in functions:
+        f.locals = ir.locals_of(f.body)
+    kernels = block_kernels()
+    module = (_folded if folded else _runtime)(kernels, functions, values, config.values)
+    if optimize:
+        optimize_module(module)
+        for k in module.kernels:
+            k.body = fuse_sin_cos(k.body)
+    for k in module.kernels:
+        k.locals = ir.locals_of(k.body)
+    module.functions = _used(functions, module.kernels)
+    return module
+
+
+def _folded(kernels, functions, values, config) -> Module:
+    evaluator = ir.Evaluator(functions, values)
+    init = next(k for k in kernels if k.name == "initialize")
+    x0 = evaluator.kernel(init)["x"]
+    init.body = [Assign(ArgRef("x", i), ir.Const(v)) for i, v in enumerate(x0)]
+    for k in kernels:
+        if k is not init:
+            k.body = _drop_unread(_propagate_constants(ir.fold_params(k.body, values), evaluator))
+    return Module(functions, kernels, [], True, config, interface=interface(config["units"]))
+
+
+def _runtime(kernels, functions, values, config) -> Module:
+    derived = ir.hoist_derived(kernels, functions)
+    kernels.append(check_kernel())
+    index = {n: i for i, n in enumerate(PARAMETER_SCALARS)}
+    dindex = {n: i for i, (n, _) in enumerate(derived)}
+
+    def to_record(n):
+        if isinstance(n, Param):
+            return ArgRef("d", dindex[n.name]) if n.name in dindex else ArgRef("p", index[n.name])
+        return None
+    prepare = Kernel("prepare", "Derived constants of the parameters, computed once.",
+                     [Array("d", len(derived), True, tuple(n for n, _ in derived))],
+                     [Assign(ArgRef("d", i), e) for i, (_, e) in enumerate(derived)])
+    kernels.insert(0, prepare)
+    p = Array("p", len(PARAMETER_SCALARS), False, tuple(PARAMETER_SCALARS))
+    d = Array("d", len(derived), False, tuple(n for n, _ in derived))
+    for k in kernels:
+        k.body = _drop_unread(ir.map_body(k.body, to_record))
+        reads_d = k.name not in ("prepare", "check_parameters")
+        k.arrays = [p] + ([d] if reads_d else []) + k.arrays
+    # the runtime module does not depend on the values: it carries the defaults for its header
+    return Module(functions, kernels, list(PARAMETER_SCALARS), False, default_config(), derived,
+                  interface(config["units"], rule_texts()))
+
+
+def _propagate_constants(body: list, evaluator) -> list:
+    """Substitute locals assigned exactly once with a constant, then fold; repeat."""
+    while True:
+        body = ir.fold_constants(body, evaluator)
+        counts = ir.assignment_counts(body)
+        consts = {s.target.name: s.expr for s in body
+                  if isinstance(s, Assign) and isinstance(s.target, Var)
+                  and isinstance(s.expr, ir.Const) and counts[s.target.name] == 1}
+        if not consts:
+            return body
+        body = [s for s in body if not (isinstance(s, Assign) and isinstance(s.target, Var)
+                                        and s.target.name in consts)]
+        body = ir.map_body(body, lambda n: consts.get(n.name) if isinstance(n, Var) else None)
+
+
+def _drop_unread(body: list, result=None) -> list:
+    """Remove assignments to locals that nothing reads (repeat until stable)."""
+    while True:
+        read = set()
+        roots = list(ir.walk_body(body)) + ([result] if result is not None else [])
+        seen: set = set()
+        for r in roots:
+            for n in ir.walk_expr(r, seen):
+                if isinstance(n, Var):
+                    read.add(n.name)
+
+        def unread(s, exprs, bodies):
+            dead = isinstance(s, Assign) and isinstance(s.target, Var) and s.target.name not in read
+            return [] if dead else None
+        new = ir.map_statements(body, unread)
+        if sum(1 for _ in ir.walk_statements(new)) == sum(1 for _ in ir.walk_statements(body)):
+            return new
+        body = new
+
+
+def fuse_sin_cos(body: list) -> list:
+    """Adjacent ``s = sin(v); c = cos(v)`` (either order) of the same local or argument become
+    elementary.sincos inlined: one argument reduction, bit-identical to the two calls."""
+    taken = {n.lower() for n in ir.locals_of(body)}
+
+    def pair(first, second):
+        if not all(isinstance(s, Assign) and isinstance(s.target, Var) for s in (first, second)):
+            return None
+        calls = [s.expr for s in (first, second)]
+        if not all(isinstance(c, ir.Call) and len(c.args) == 1 for c in calls):
+            return None
+        if {c.func for c in calls} != {"sin", "cos"}:
+            return None
+        a, b = (c.args[0] for c in calls)
+        same = (isinstance(a, Var) and isinstance(b, Var) and a.name == b.name
+                and a.name != first.target.name) or (
+            isinstance(a, ArgRef) and isinstance(b, ArgRef) and (a.array, a.index) == (b.array, b.index))
+        return a if same else None
+
+    def fuse(block):
+        out, k = [], 0
+        while k < len(block):
+            arg = pair(block[k], block[k + 1]) if k + 1 < len(block) else None
+            if arg is None:
+                out.append(block[k])
+                k += 1
+                continue
+            b = Builder()
+            b._taken |= taken
+            s, c = elementary.sincos(b, arg)
+            taken.update(n.lower() for n in b.local_names)
+            by_func = {block[k].expr.func: block[k], block[k + 1].expr.func: block[k + 1]}
+            out += b.body + [Assign(by_func["sin"].target, s), Assign(by_func["cos"].target, c)]
+            k += 2
+        return out
+
+    return ir.map_blocks(body, fuse)
+
+
+def _used(functions, kernels) -> list:
+    """The functions the kernels call, in definition order."""
+    used = set()
+    for k in kernels:
+        used |= ir.calls_in(k.body)
+    changed = True
+    while changed:
+        changed = False
+        for f in functions:
+            if f.name in used:
+                extra = ir.calls_in(f.body, f.result) - used
+                if extra:
+                    used |= extra
+                    changed = True
+    return [f for f in functions if f.name in used]
