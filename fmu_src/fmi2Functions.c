@@ -15,6 +15,7 @@
  */
 #include <float.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
@@ -172,26 +173,85 @@ static int is_integer_parameter(fmi2ValueReference vr)
            && fmu_parameter_is_integer[vr - FMU_VR_FIRST_PARAMETER];
 }
 
+/* text (size bytes, used of them filled) with more appended as snprintf would; the new length
+   (the text is cut, never overrun, when it does not fit) */
+static size_t append(char *text, size_t size, size_t used, const char *format, ...)
+{
+    va_list values;
+    int n;
+    if (used + 1 >= size) return used;
+    va_start(values, format);
+    n = vsnprintf(text + used, size - used, format, values);
+    va_end(values);
+    if (n < 0) return used;
+    return used + (size_t)n < size ? used + (size_t)n : size - 1;
+}
+
+/* A quoted value of the record appended: a scalar, or a 3x3 matrix as [[a, b, c], ...]. */
+static size_t quote_value(char *text, size_t size, size_t used, const eom_quote *q,
+                          const double p[EOM_N_PARAMETERS])
+{
+    int i;
+    if (q->count == 1) return append(text, size, used, "%.17g", p[q->first]);
+    for (i = 0; i < q->count; ++i)
+        used = append(text, size, used, "%s%.17g%s", i % 3 ? ", " : (i ? ", [" : "[["),
+                      p[q->first + i], i % 3 == 2 ? "]" : "");
+    return append(text, size, used, "]");
+}
+
+/* A generated message: pattern with each "{}" replaced by the next quoted value. */
+static void quote_values(char *text, size_t size, const char *pattern, const eom_quote *quotes,
+                         const double p[EOM_N_PARAMETERS])
+{
+    size_t used = 0;
+    const eom_quote *q = quotes;
+    text[0] = '\0';
+    for (; *pattern; ++pattern) {
+        if (pattern[0] == '{' && pattern[1] == '}' && q < quotes + EOM_N_QUOTES
+            && q->count > 0) {
+            used = quote_value(text, size, used, q++, p);
+            ++pattern;
+        } else {
+            used = append(text, size, used, "%c", *pattern);
+        }
+    }
+}
+
 /* The message of a broken rule (status k of eom_check_parameters): parameter, value, rule. */
 static void rule_message(const double p[EOM_N_PARAMETERS], int k, char *text, size_t size)
 {
     const char *name = eom_rule_parameter[k - 1];
     int scalar = eom_rule_scalar[k - 1];
     size_t used, n = strlen(name);
-    int i, first = 1;
+    int i, first = 1, named;
+    const eom_quote *other;
     if (scalar >= 0) {
-        snprintf(text, size, "%s = %.17g %s", eom_parameter_names[scalar], p[scalar],
-                 eom_rule_text[k - 1]);
-        return;
+        used = (size_t)snprintf(text, size, "%s = %.17g %s", eom_parameter_names[scalar],
+                                p[scalar], eom_rule_text[k - 1]);
+    } else {
+        used = (size_t)snprintf(text, size, "%s = [", name);
+        for (i = 0; i < EOM_N_PARAMETERS && used < size; ++i) {
+            if (strncmp(eom_parameter_names[i], name, n) != 0
+                || eom_parameter_names[i][n] != '[')
+                continue;
+            used += (size_t)snprintf(text + used, size - used, "%s%.17g", first ? "" : ", ",
+                                     p[i]);
+            first = 0;
+        }
+        if (used < size) used += (size_t)snprintf(text + used, size - used, "] %s",
+                                                  eom_rule_text[k - 1]);
     }
-    used = (size_t)snprintf(text, size, "%s = [", name);
-    for (i = 0; i < EOM_N_PARAMETERS && used < size; ++i) {
-        if (strncmp(eom_parameter_names[i], name, n) != 0 || eom_parameter_names[i][n] != '[')
-            continue;
-        used += (size_t)snprintf(text + used, size - used, "%s%.17g", first ? "" : ", ", p[i]);
-        first = 0;
+    /* the values it compares against: "< full_mass = 2", or " (empty_mass = 0.5)" */
+    used = strlen(text);
+    for (other = eom_rule_others[k - 1]; other < eom_rule_others[k - 1] + EOM_N_QUOTES
+         && other->count > 0; ++other) {
+        n = strlen(other->name);
+        named = used >= n && strcmp(text + used - n, other->name) == 0;
+        used = named ? append(text, size, used, " = ")
+                     : append(text, size, used, " (%s = ", other->name);
+        used = quote_value(text, size, used, other, p);
+        if (!named) used = append(text, size, used, ")");
     }
-    if (used < size) snprintf(text + used, size - used, "] %s", eom_rule_text[k - 1]);
 }
 
 /* The first broken parameter rule (0: none); its message in text. */
@@ -203,37 +263,39 @@ static int broken_rule(const double p[EOM_N_PARAMETERS], char *text, size_t size
     return (int)status;
 }
 
-/* The warnings of generators/model/rules.py warnings(), from the record. */
+/* The generated warnings (eom_check_warnings and its texts) that are due for the record and
+   apply to this build's unit system. */
 static void log_warnings(const instance *c)
 {
-    char text[512];
-    const double *p = c->s.p;
-    double m0 = p[FMU_P_INITIAL_MASS], me = p[FMU_P_EMPTY_MASS], mf = p[FMU_P_FULL_MASS];
-    if (!(me <= m0 && m0 <= mf)) {
-        snprintf(text, sizeof text, "initial_mass = %.17g is outside [empty_mass, full_mass] = "
-                 "[%.17g, %.17g]; it is clamped into it", m0, me, mf);
-        log_text(c, FMU_LOG_STATUSWARNING, fmi2Warning, text);
-    }
-    if (FMU_UNITS == FMU_UNITS_ENGLISH
-        && p[FMU_P_EQUATORIAL_RADIUS] == FMU_METRIC_EQUATORIAL_RADIUS) {
-        snprintf(text, sizeof text, "units is English but equatorial_radius is still the metric "
-                 "WGS84 value %.17g (m); give R in ft", FMU_METRIC_EQUATORIAL_RADIUS);
+    char text[768];
+    double warned[EOM_N_WARNINGS];
+    int k;
+    eom_check_warnings(c->s.p, warned);
+    for (k = 0; k < EOM_N_WARNINGS; ++k) {
+        const char *units = eom_warning_units[k];
+        if (warned[k] == 0.0 || strncmp(FMU_UNITS_NAME, units, strlen(units)) != 0) continue;
+        quote_values(text, sizeof text, eom_warning_text[k], eom_warning_quotes[k], c->s.p);
         log_text(c, FMU_LOG_STATUSWARNING, fmi2Warning, text);
     }
 }
 
 static double sample_time(const model_state *s) { return s->p[FMU_P_SAMPLE_TIME]; }
 
-static double hit_time(const model_state *s, double j)
+/* sample_time > 0: the generated sample-hit rule (eom_sample_hits) for a step [t, t + h) whose
+   next hit is number next_hit: hits = {samples ahead, samples performed, 1 if t is a hit}. */
+static void sample_hits(const model_state *s, double next_hit, double t, double h,
+                        double hits[3])
 {
-    return s->start_time + j * sample_time(s);
+    const double timing[4] = {s->start_time, next_hit, t, h};
+    eom_sample_hits(s->p, timing, hits);
 }
 
-/* sample_time > 0: is the current communication point a hit (within 1e-9 Ts)? */
+/* sample_time > 0: is the current communication point a hit? */
 static int at_hit(const model_state *s)
 {
-    double ts = sample_time(s);
-    return fabs(hit_time(s, s->next_hit) - s->time) <= 1e-9 * ts;
+    double hits[3];
+    sample_hits(s, s->next_hit, s->time, 0.0, hits);
+    return hits[2] != 0.0;
 }
 
 /* The outputs as read now: g(x, u), or the held y_j between hits. */
@@ -592,7 +654,7 @@ static int check_record(const model_state *s, char *why, size_t size)
     static const char *const scalar_names[] = {"phase", "start_time", "time", "next_hit",
                                                "holding"};
     const double scalars[] = {s->phase, s->start_time, s->time, s->next_hit, s->holding};
-    double d[EOM_N_DERIVED > 0 ? EOM_N_DERIVED : 1], ts, limit;
+    double d[EOM_N_DERIVED > 0 ? EOM_N_DERIVED : 1], ts, now[3], before[3];
     char rule[512];
     int k;
     if (!all_finite(scalars, 5, scalar_names, "a field is not finite", why, size)) return 0;
@@ -659,13 +721,13 @@ static int check_record(const model_state *s, char *why, size_t size)
         }
         return 1;
     }
-    /* as fmi2DoStep leaves it: next_hit is the first hit at or after time - 1e-9 Ts, and the
-       outputs are held once a hit has happened */
-    limit = s->time - 1e-9 * ts;
-    if (!(hit_time(s, s->next_hit) >= limit)
-        || (s->next_hit > 0.0 && !(hit_time(s, s->next_hit - 1.0) < limit))) {
-        snprintf(why, size, "next_hit = %.17g (t = %.17g) is not the next hit after time = "
-                 "%.17g", s->next_hit, hit_time(s, s->next_hit), s->time);
+    /* as fmi2DoStep leaves it: no sample is due before time (by the generated rule) for
+       next_hit, one for next_hit - 1; the outputs are held once a hit has happened */
+    sample_hits(s, s->next_hit, s->time, 0.0, now);
+    if (s->next_hit > 0.0) sample_hits(s, s->next_hit - 1.0, s->time, 0.0, before);
+    if (!(now[0] <= 0.0) || (s->next_hit > 0.0 && !(before[0] > 0.0))) {
+        snprintf(why, size, "next_hit = %.17g is not the next hit after time = %.17g",
+                 s->next_hit, s->time);
         return 0;
     }
     if (s->holding != (s->next_hit > 0.0 ? 1.0 : 0.0)) {
@@ -909,9 +971,8 @@ fmi2Status fmi2CancelStep(fmi2Component component)
 }
 
 /* ---------------------------------------------------------------- stepping */
-/* One fmi2DoStep performs at most this many samples (sample_time > 0): a step must end. */
-#define MAX_SAMPLES_PER_STEP 1e7
-/* ... and at most this many RK4 substeps in all (samples x substeps): 2^31, about 10 minutes
+/* One fmi2DoStep performs at most FMU_MAX_SAMPLES_PER_STEP samples (sample_time > 0, the
+   generated rule), and at most this many RK4 substeps in all (samples x substeps): 2^31, about 10 minutes
    at the cost per substep measured in docs/fmu.md ("The work of one step"). */
 #define MAX_SUBSTEPS_PER_STEP 2147483648.0
 
@@ -928,27 +989,13 @@ static int sample(model_state *s, double T, char *why, size_t size)
     return 1;
 }
 
-/* sample_time > 0: how many hits a step to end performs (those before end - 1e-9 Ts), -1 when
-   more than MAX_SAMPLES_PER_STEP. */
-static double hits_before(const model_state *s, double end)
-{
-    double ts = sample_time(s), limit = end - 1e-9 * ts, n;
-    if ((end - hit_time(s, s->next_hit)) / ts > MAX_SAMPLES_PER_STEP) return -1.0;
-    n = ceil((limit - hit_time(s, s->next_hit)) / ts);
-    if (!(n > 0.0)) n = 0.0;
-    /* the exact count of the loop in fmi2DoStep (the estimate may be off by rounding) */
-    while (n > 0.0 && !(hit_time(s, s->next_hit + n - 1.0) < limit)) n -= 1.0;
-    while (hit_time(s, s->next_hit + n) < limit) n += 1.0;
-    return n;
-}
-
 fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     instance *c = (instance *)component;
     const char *f = "fmi2DoStep";
     model_state s;
-    double ts, end, tolerance, samples, substeps, most;
+    double ts, end, tolerance, samples, substeps, most, hits[3], k;
     double y[EOM_N_OUTPUTS];
     char why[512];
     (void)noSetFMUStatePriorToCurrentPoint;
@@ -979,13 +1026,14 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
         /* every hit t_start + j Ts in [tc, tc + h); one within 1e-9 Ts of tc + h is the next
            step's; the inputs are those set at tc. A step must end: too many hits, or too many
            substeps in all, is refused and changes nothing. */
-        samples = hits_before(&s, end);
-        if (samples < 0.0) {
+        sample_hits(&s, s.next_hit, tc, h, hits);
+        if (hits[0] > FMU_MAX_SAMPLES_PER_STEP) {
             snprintf(why, sizeof why, "communicationStepSize = %.17g holds more than %.0f "
                      "samples of sample_time = %.17g: the step is refused", h,
-                     MAX_SAMPLES_PER_STEP, ts);
+                     FMU_MAX_SAMPLES_PER_STEP, ts);
             return fail(c, f, why);
         }
+        samples = hits[1];
         substeps = s.p[FMU_P_SUBSTEPS];
         if (samples * substeps > MAX_SUBSTEPS_PER_STEP) {
             most = floor(MAX_SUBSTEPS_PER_STEP / substeps);
@@ -996,7 +1044,7 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
                      substeps, samples * substeps, MAX_SUBSTEPS_PER_STEP, most, most * ts);
             return fail(c, f, why);
         }
-        while (hit_time(&s, s.next_hit) < end - 1e-9 * ts) {
+        for (k = 0.0; k < samples; k += 1.0) {
             eom_outputs(s.p, s.d, s.x, s.u, s.held_outputs);
             if (!sample(&s, ts, why, sizeof why)) goto refused;
             s.next_hit += 1.0;

@@ -21,6 +21,7 @@ import jinja2
 
 from generators import ir
 from generators.generate import BUILD, ROOT, generate, source_hash
+from generators.model import sampling
 from generators.model.config import Configuration
 from generators.model import variables as table
 from generators.pipeline import build_module
@@ -194,13 +195,10 @@ def _config_header(config: Configuration, module) -> str:
         f"#define FMU_VR_TIME {len(refs)}",
         f"/* units (Enumeration, a build-time constant): {config.units} */",
         f"#define FMU_UNITS {table.UNIT_SYSTEMS.index(config.units) + 1}",
-        f"#define FMU_UNITS_ENGLISH {table.UNIT_SYSTEMS.index(table.UNIT_SYSTEMS[1]) + 1}",
-        "/* record indices the glue reads: the sample, the mass clamp and the radius warning */",
-        *(f"#define FMU_P_{n.upper()} {at(n)}" for n in
-          ("substeps", "sample_time", "initial_mass", "empty_mass", "full_mass",
-           "equatorial_radius")),
-        f"#define FMU_METRIC_EQUATORIAL_RADIUS "
-        f"{_number(table.BY_NAME['equatorial_radius'].default)}",
+        f"#define FMU_UNITS_NAME {_c_string(config.units)}",
+        "/* record indices the glue reads */",
+        *(f"#define FMU_P_{n.upper()} {at(n)}" for n in ("substeps", "sample_time")),
+        f"#define FMU_MAX_SAMPLES_PER_STEP {sampling.MAX_SAMPLES_PER_STEP!r}",
         "", "/* start values of the parameter record (this build's configuration) */",
         "static const double fmu_parameter_start[EOM_N_PARAMETERS] = {",
         *(f"    {_number(float(flat[n]))},  /* {n} */" for n in record), "};",

@@ -24,7 +24,8 @@ from generators import ir
 from generators.ir import ArgRef, Array, Assign, Builder, Kernel, Module, Param, Var
 from generators.model import elementary
 from generators.model.kernels import (block_kernels, check_kernel, elementary_functions,
-                                      rule_texts)
+                                      rule_texts, sampling_kernel, warning_texts,
+                                      warnings_kernel)
 from generators.model.config import Configuration
 from generators.model.variables import PARAMETER_SCALARS, default_config, interface
 from generators.optimize import optimize_module
@@ -67,7 +68,8 @@ def _folded(kernels, functions, values, config) -> Module:
 
 def _runtime(kernels, functions, values, config) -> Module:
     derived = ir.hoist_derived(kernels, functions)
-    kernels.append(check_kernel())
+    checks = [check_kernel(), warnings_kernel(), sampling_kernel()]  # they read p only
+    kernels += checks
     index = {n: i for i, n in enumerate(PARAMETER_SCALARS)}
     dindex = {n: i for i, (n, _) in enumerate(derived)}
 
@@ -83,11 +85,11 @@ def _runtime(kernels, functions, values, config) -> Module:
     d = Array("d", len(derived), False, tuple(n for n, _ in derived))
     for k in kernels:
         k.body = _drop_unread(ir.map_body(k.body, to_record))
-        reads_d = k.name not in ("prepare", "check_parameters")
+        reads_d = k is not prepare and k not in checks
         k.arrays = [p] + ([d] if reads_d else []) + k.arrays
     # the runtime module does not depend on the values: it carries the defaults for its header
     return Module(functions, kernels, list(PARAMETER_SCALARS), False, default_config(), derived,
-                  interface(config["units"], rule_texts()))
+                  interface(config["units"], rule_texts(), warning_texts()))
 
 
 def _propagate_constants(body: list, evaluator) -> list:

@@ -19,6 +19,7 @@ import tempfile
 import numpy as np
 
 from generators.model import config as configs
+from generators.model.sampling import MAX_SAMPLES_PER_STEP
 from generators.model.variables import (INPUT_SCALARS, OUTPUTS, OUTPUT_SCALARS,
                                         PARAMETER_SCALARS, STATE_SCALARS, flatten_config,
                                         value_references)
@@ -174,8 +175,7 @@ class _CoreBackend:
         self.u = u.copy()
 
     def _at_hit(self):
-        t_next = self.start_time + self.hits * self.sample_time
-        return abs(self.time - t_next) <= 1e-9 * self.sample_time
+        return self.core.sample_hits(self.start_time, self.hits, self.time, 0.0)[2]
 
     def outputs(self):
         if self.sample_time > 0 and not self._at_hit():
@@ -194,13 +194,13 @@ class _CoreBackend:
     def _step(self, h, t):
         self.time = t
         if self.sample_time > 0:
-            # MATH.md's rule: one sample for every hit t_j = t0 + j·Ts with t <= t_j < t + h
-            # (a hit within 1e-9·Ts of t + h belongs to the next step)
-            end = self.time + h
-            if (end - (self.start_time + self.hits * self.sample_time)) / self.sample_time > 1e7:
-                raise RuntimeError(f"communicationStepSize = {h!r} holds more than 1e7 samples "
-                                   f"of sample_time = {self.sample_time!r}: the step is refused")
-            while self.start_time + self.hits * self.sample_time < end - 1e-9 * self.sample_time:
+            # the generated sample-hit rule the FMU runs (generators/model/sampling.py)
+            ahead, samples, _ = self.core.sample_hits(self.start_time, self.hits, t, h)
+            if ahead > MAX_SAMPLES_PER_STEP:
+                raise RuntimeError(f"communicationStepSize = {h!r} holds more than "
+                                   f"{MAX_SAMPLES_PER_STEP:.0f} samples of sample_time = "
+                                   f"{self.sample_time!r}: the step is refused")
+            for _ in range(samples):
                 self.held = self.core.outputs(self.u)
                 self.core.update(self.u, self.sample_time)
                 self.hits += 1

@@ -27,6 +27,7 @@ void eom_block_init(eom_block *b, const double p[]);
 void eom_block_outputs(const eom_block *b, const double u[], double y[]);
 void eom_block_update(eom_block *b, const double u[], double T);
 void eom_run(eom_block *b, long n, const double T[], const double u[], double y[], double x[]);
+void eom_sample_hits(const double p[], const double timing[], double hits[]);
 """ % N_STATES
 
 # Drive one block through n samples in C: outputs and state at each sample, then the update.
@@ -114,6 +115,16 @@ class Core:
 
     def update(self, u, T: float):
         self.lib.eom_block_update(self._block, self._doubles(u, N_INPUTS), float(T))
+
+    def sample_hits(self, start_time: float, next_hit: int, t: float, h: float) -> tuple:
+        """The generated sample-hit rule, as the FMU runs it (sample_time > 0): (samples
+        ahead, the samples the step [t, t + h) performs, whether t is a hit)."""
+        timing = np.array([start_time, next_hit, t, h], dtype=float)
+        hits = np.empty(3)
+        self.lib.eom_sample_hits(self.ffi.from_buffer("double[]", self.p),
+                                 self.ffi.from_buffer("double[]", timing),
+                                 self.ffi.from_buffer("double[]", hits))
+        return float(hits[0]), int(hits[1]), bool(hits[2])
 
     def run(self, T, u, outputs=True, states=True):
         """n samples at once: T (n,), u (n, N_INPUTS) -> (y (n, N_OUTPUTS) or None, x (n,

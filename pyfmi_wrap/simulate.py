@@ -98,6 +98,7 @@ def simulate(config=None, stop_time: float = 1.0, step: float = 0.01,
             flat[k, 0], flat[k, 1:] = t, y.values
             if k + 1 < len(grid):
                 body.advance(step, t)
+                y = body.outputs  # the new state with the inputs just held
             bar = _progress(bar, progress, started, k + 1, len(grid))
     finally:
         if bar is not None:

@@ -226,10 +226,9 @@ def test_committed_figures_show_the_current_data(study):
             assert im.text.get("Source-CSV-SHA256") == digest, png.name
 
 
-@pytest.mark.xfail(strict=True, reason="simulate() hands the callable the outputs of the "
-                   "previous communication point's state (one whole step late): it reads "
-                   "the outputs before advancing and not after (pyfmi_wrap/simulate.py)")
 def test_simulate_callable_sees_the_current_state():
+    """The callable at t sees the outputs of the state at t (computed with the previous
+    inputs), not those of the state one step before."""
     seen = []
 
     def f(t, y):

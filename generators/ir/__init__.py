@@ -8,7 +8,7 @@ from generators.ir.builder import (Builder, both, eq, either, fabs, fmax, fmin, 
                                    select, sqrt)
 from generators.ir.count import count_ops
 from generators.ir.evaluate import Evaluator
-from generators.ir.interface import Group, Interface, RuleText
+from generators.ir.interface import Group, Interface, Quote, RuleText, WarningText
 from generators.ir.fold import fold_constants, fold_params, hoist_derived
 from generators.ir.lower import SelectLowering
 from generators.ir.nodes import (BOOLEAN, NATIVE, ArgRef, Array, Assign, BinOp, Call, Compare,

@@ -12,7 +12,8 @@ from generators.ir.nodes import (ArgRef, Assign, Call, Compare, Const, Logic, Lo
                                  Var, lift)
 
 # kernel array names stay free for the arrays
-ARRAY_NAMES = frozenset({"x", "u", "y", "t", "p", "d", "xdot", "x_next", "status"})
+ARRAY_NAMES = frozenset({"x", "u", "y", "t", "p", "d", "xdot", "x_next", "status", "warned",
+                         "timing", "hits"})
 
 
 def _is_num(*vs):

@@ -34,12 +34,33 @@ class Group:
 
 
 @dataclass(frozen=True)
+class Quote:
+    """A value a message quotes: a parameter scalar, or a whole matrix parameter (count 9),
+    from the record's index first on."""
+    name: str
+    first: int
+    count: int
+
+
+@dataclass(frozen=True)
 class RuleText:
     """What status k of the check_parameters kernel means: the parameter, the record index of
-    the value it quotes (-1: the whole parameter) and the rule."""
+    the value it quotes (-1: the whole parameter), the rule, and the other values it compares
+    against (a text ends naming the last of them: "must be < full_mass")."""
     parameter: str
     scalar: int
     text: str
+    others: tuple = ()
+
+
+@dataclass(frozen=True)
+class WarningText:
+    """What element k of the check_warnings kernel's result means: the message, with a "{}"
+    for each quoted value, and the unit systems it applies in (those starting with units)."""
+    parameter: str
+    text: str
+    quotes: tuple
+    units: str = ""
 
 
 @dataclass(frozen=True)
@@ -51,6 +72,7 @@ class Interface:
     outputs: tuple    # groups of y
     parameters: tuple  # groups of the parameter record p (runtime mode)
     rules: tuple = ()  # RuleText of each check_parameters status, 1-based
+    warnings: tuple = ()  # WarningText of each check_warnings element
 
     @staticmethod
     def scalars(groups) -> list:

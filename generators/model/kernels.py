@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from generators import ir
 from generators.ir import Array, ArgRef, Builder, Function, Kernel, Param, Var
-from generators.model import elementary, equations as eq, rules
+from generators.model import elementary, equations as eq, rules, sampling
 from generators.model.variables import (INPUT_SCALARS, OUTPUT_SCALARS, PARAMETER_SCALARS,
                                         STATE_SCALARS)
 
@@ -62,15 +62,50 @@ def check_kernel() -> Kernel:
     """status[0] = 1-based index of the first broken rule in rules.RULES, or 0."""
     b = Builder()
     status = 0.0
-    for k in reversed(range(len(rules.RULES))):
-        ok = rules.RULES[k].holds(Param)
-        status = ir.select(ok, status, float(k + 1))
+    for k in reversed(range(len(rules.RULES))):  # a rule is evaluated only if those before hold
+        status = ir.select(rules.RULES[k].holds(Param), status, float(k + 1))
     b.store(ArgRef("status", 0), status)
     return Kernel("check_parameters", "Index (1-based) of the first broken parameter rule, or 0.",
                   [Array("status", 1, True, ("status",))], b.body)
 
 
+def warnings_kernel() -> Kernel:
+    """warned[k] = 1 when rules.WARNINGS[k] is due for the parameters, else 0 (its unit-system
+    restriction is the caller's: interface.warnings[k].units)."""
+    b = Builder()
+    for k, w in enumerate(rules.WARNINGS):
+        b.store(ArgRef("warned", k), ir.select(w.applies(Param), 1.0, 0.0))
+    return Kernel("check_warnings", "What is accepted but worth saying, one flag per warning.",
+                  [Array("warned", len(rules.WARNINGS), True)], b.body)
+
+
+def sampling_kernel() -> Kernel:
+    """sampling.sample_hits for sample_time > 0, from timing = [t_start, next hit j, t, h]."""
+    b = Builder()
+    timing = [ArgRef("timing", i) for i in range(4)]
+    for i, e in enumerate(sampling.sample_hits(b, Param("sample_time"), *timing)):
+        b.store(ArgRef("hits", i), e)
+    return Kernel("sample_hits", "The samples a communication step [t, t + h) performs "
+                  "(sample_time > 0): [samples ahead, samples performed, 1 if t is a hit].",
+                  [Array("timing", 4, False, ("t_start", "next_hit", "t", "h")),
+                   Array("hits", 3, True, ("samples_ahead", "samples", "at_hit"))], b.body)
+
+
+def _quote(name: str) -> ir.Quote:
+    """A record scalar, or a whole matrix parameter, as a message quotes it."""
+    index = {n: i for i, n in enumerate(PARAMETER_SCALARS)}
+    if name in index:
+        return ir.Quote(name, index[name], 1)
+    return ir.Quote(name, index[f"{name}[1,1]"], 9)
+
+
 def rule_texts() -> list:
     """What each status of check_parameters means (the messages the FMU glue prints)."""
     index = {n: i for i, n in enumerate(PARAMETER_SCALARS)}
-    return [ir.RuleText(r.parameter, index.get(r.scalar, -1), r.text) for r in rules.RULES]
+    return [ir.RuleText(r.parameter, index.get(r.scalar, -1), r.text,
+                        tuple(_quote(o) for o in r.others)) for r in rules.RULES]
+
+
+def warning_texts() -> list:
+    return [ir.WarningText(w.parameter, w.text, tuple(_quote(q) for q in w.quoted), w.units)
+            for w in rules.WARNINGS]

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 from typing import Callable
 
 from generators import ir
+from generators.model.elementary import MAGIC
 from generators.model.variables import NUMERIC_PARAMETERS
 
 MAX_SUBSTEPS = 1_000_000  # a sample must end: more substeps than this is a typo, not a model
-ROUND = 6755399441055744.0  # 1.5·2^52: (v + ROUND) - ROUND rounds a double to an integer
 
 
 @dataclass(frozen=True)
@@ -144,7 +144,7 @@ def _rules() -> list:
              lambda g: ir.both(g("flattening") >= 0.0, g("flattening") < 1.0)),
         Rule("substeps", "substeps", f"must be a whole number from 1 to {MAX_SUBSTEPS}",
              lambda g: ir.both(ir.both(g("substeps") >= 1.0, g("substeps") <= MAX_SUBSTEPS),
-                               ir.eq((g("substeps") + ROUND) - ROUND, g("substeps")))),
+                               ir.eq((g("substeps") + MAGIC) - MAGIC, g("substeps")))),
     ]
     return rules
 

@@ -207,8 +207,9 @@ def _groups(variables, units: str) -> tuple:
     return tuple(out)
 
 
-def interface(units: str = UNIT_SYSTEMS[0], rules=()) -> Interface:
+def interface(units: str = UNIT_SYSTEMS[0], rules=(), warnings=()) -> Interface:
     """The block's interface as the IR module carries it (units: the unit system's labels;
-    rules: the RuleText of each check_parameters status)."""
+    rules, warnings: the texts of the runtime mode's check kernels)."""
     return Interface(MODEL_IDENTIFIER, BLOCK_NAME, _groups(INPUTS, units), _groups(STATES, units),
-                     _groups(OUTPUTS, units), _groups(NUMERIC_PARAMETERS, units), tuple(rules))
+                     _groups(OUTPUTS, units), _groups(NUMERIC_PARAMETERS, units), tuple(rules),
+                     tuple(warnings))

@@ -1,6 +1,7 @@
 """C target: eom_core.h / eom_core.c (C99, a state struct and three operations) and a harness."""
 from __future__ import annotations
 
+import json
 import subprocess
 from pathlib import Path
 
@@ -26,11 +27,29 @@ class CPrinter(Printer):
         return [a.name for a in k.arrays if not a.output and a.name not in read]
 
 
+def c_string(text: str) -> str:
+    """A C string literal of ASCII text."""
+    if not text.isascii():
+        raise ValueError(f"not ASCII, cannot go into a C string: {text!r}")
+    return json.dumps(text)
+
+
+def _quotes(quotes, width: int) -> str:
+    """An eom_quote row: the quotes, then {0, 0, 0} up to width."""
+    cells = [f"{{{c_string(q.name)}, {q.first}, {q.count}}}" for q in quotes]
+    return ", ".join(cells + ["{0, 0, 0}"] * (width - len(quotes)))
+
+
 def render(module) -> dict:
     p = CPrinter(module)
     env = environment(TEMPLATES)
+    env.filters["c_string"] = c_string
+    face = module.interface
+    width = max([len(r.others) for r in face.rules] + [len(w.quotes) for w in face.warnings]
+                + [1])
     ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "c"), " * "),
-               natives=p.natives_used(), rules=module.interface.rules,
+               natives=p.natives_used(), rules=face.rules, warnings=face.warnings,
+               n_quotes=width, quotes=lambda qs: _quotes(qs, width),
                parameters=module.interface.scalars(module.interface.parameters),
                sizes=module.interface.sizes)
     names = ("eom_core.h", "eom_core.c") + (("harness.c",) if module.folded else ())
