@@ -57,8 +57,12 @@ class Body:
         return -q if q[0] < 0 else q
 
     @staticmethod
-    def dcm_ef(mu, l):
-        sm, cm, sl, cl = math.sin(mu), math.cos(mu), math.sin(l), math.cos(l)
+    def dcm_ef(mu, l, sm=None, cm=None):
+        """C_ef; sm, cm: sin and cos of mu when known more accurately than from mu (near a
+        pole a double mu next to pi/2 leaves cos mu only a few correct digits)."""
+        sm = math.sin(mu) if sm is None else sm
+        cm = math.cos(mu) if cm is None else cm
+        sl, cl = math.sin(l), math.cos(l)
         return np.array([[-sm * cl, -sm * sl, cm], [-sl, cl, 0.0], [-cm * cl, -cm * sl, -sm]])
 
     @staticmethod
@@ -79,8 +83,8 @@ class Body:
         return rx(phi) @ ry(theta) @ rz(psi)
 
     # ------------------------------------------------------------ geodesy
-    def radii(self, mu):
-        w = 1 - self.e2 * math.sin(mu) ** 2
+    def radii(self, mu, sm=None):
+        w = 1 - self.e2 * (math.sin(mu) if sm is None else sm) ** 2
         return self.R / math.sqrt(w), self.R * (1 - self.e2) / w ** 1.5
 
     def lla_to_ecef(self, mu, l, h):
@@ -89,21 +93,28 @@ class Body:
                          (N * (1 - self.e2) + h) * math.sin(mu)])
 
     def ecef_to_lla(self, X):
+        """(mu, l, h, sin mu, cos mu): Bowring's recursion, 32 passes; sin and cos of mu from
+        the last pass's vector (Z, D), accurate near the poles too."""
         x, y, z = X
         s = math.hypot(x, y)
         l = math.atan2(y, x)
         beta = math.atan2(z, (1 - self.f) * s)
         for _ in range(32):
-            mu = math.atan2(z + self.ep2 * self.b * math.sin(beta) ** 3,
-                            s - self.e2 * self.R * math.cos(beta) ** 3)
+            Z = z + self.ep2 * self.b * math.sin(beta) ** 3
+            D = s - self.e2 * self.R * math.cos(beta) ** 3
+            mu = math.atan2(Z, D)
             beta = math.atan2((1 - self.f) * math.sin(mu), math.cos(mu))
-        N, _ = self.radii(mu)
-        h = s * math.cos(mu) + (z + self.e2 * N * math.sin(mu)) * math.sin(mu) - N
+        r = math.hypot(D, Z)
+        sm, cm = (Z / r, D / r) if r > 0 else (math.sin(mu), math.cos(mu))
+        cm = cm if cm != 0 else math.cos(math.pi / 2)  # on the axis, as MATH.md says
+        N, _ = self.radii(mu, sm)
+        h = s * cm + (z + self.e2 * N * sm) * sm - N
         if abs(mu) > math.pi / 2:
             mu = math.copysign(math.pi, mu) - mu
             l += math.pi
+            sm, cm = math.sin(mu), math.cos(mu)
         l = (l + math.pi) % (2 * math.pi) - math.pi if abs(l) > math.pi else l
-        return mu, l, h
+        return mu, l, h, sm, cm
 
     # ------------------------------------------------------------ the block
     def initial_state(self):
@@ -119,11 +130,11 @@ class Body:
         return np.concatenate([Vb, wb, q, Xf, [math.radians(c["celestial_longitude_greenwich"]), m]])
 
     def rate_terms(self, C, Xf, Vb):
-        mu, l, h = self.ecef_to_lla(Xf)
-        C_be = C @ self.dcm_ef(mu, l).T
+        mu, l, h, sm, cm = self.ecef_to_lla(Xf)
+        C_be = C @ self.dcm_ef(mu, l, sm, cm).T
         VN, VE, _ = C_be.T @ Vb
-        N, Mr = self.radii(mu)
-        omega_ned = np.array([VE / (N + h), -VN / (Mr + h), -VE * math.tan(mu) / (N + h)])
+        N, Mr = self.radii(mu, sm)
+        omega_ned = np.array([VE / (N + h), -VN / (Mr + h), -VE * (sm / cm) / (N + h)])
         return C_be, C @ self.omega_e, C_be @ omega_ned
 
     def inertia(self, m):
@@ -151,7 +162,7 @@ class Body:
     def outputs(self, x, u):
         Vb, wb, q, Xf, LG, m = x[0:3], x[3:6], x[6:10], x[10:13], x[13], x[14]
         C = self.dcm_of_quaternion(q)
-        mu, l, h = self.ecef_to_lla(Xf)
+        mu, l, h, sm, cm = self.ecef_to_lla(Xf)
         C_be, planet, transport = self.rate_terms(C, Xf, Vb)
         euler = [math.atan2(C_be[1, 2], C_be[2, 2]), math.asin(min(max(-C_be[0, 2], -1), 1)),
                  math.atan2(C_be[0, 1], C_be[0, 0])]
@@ -159,7 +170,7 @@ class Body:
         fuel = 1.0 if m >= self.mf else (-1.0 if m <= self.me else 0.0)
         return np.concatenate([C.T @ Vb, Xf, [math.degrees(mu), math.degrees(l), h], euler,
                                (C @ self.dcm_fi(LG)).ravel(), C_be.ravel(),
-                               self.dcm_ef(mu, l).ravel(), Vb, wb - planet - transport, wb,
+                               self.dcm_ef(mu, l, sm, cm).ravel(), Vb, wb - planet - transport, wb,
                                xdot[3:6], xdot[0:3], [fuel]])
 
     def sample(self, x, u, T):

@@ -5,6 +5,8 @@ Runs plain and (tests/test_fmu_sanitized.py) with the binary built under ASan + 
 """
 from __future__ import annotations
 
+import re
+
 import ctypes
 import math
 import os
@@ -86,7 +88,8 @@ def test_a_step_to_non_finite_outputs_is_refused_and_the_state_kept(default, f1,
     before = s.outputs()
     s.fmu.setReal(INPUTS, [f1, 0, 0, 0, 0, 0, 0])
     text = s.refused("doStep", 0.0, h)
-    assert "outputs after the step are not finite (LLA[3] = inf)" in text, text
+    assert re.search(r"outputs after the step are not finite \((LLA\[\d\]|X_ECEF\[\d\]) = "
+                     r"-?(inf|nan)\)", text), text
     same(s.outputs()[HELD], before[HELD])  # the state is kept (read in the error state)
     assert "illegal call sequence" in s.refused("doStep", 0.0, h)  # the error state
     s.free()
@@ -96,8 +99,9 @@ def test_a_step_to_non_finite_held_outputs_is_refused(sampled):
     s = Slave(sampled).start()
     before = s.outputs()
     s.fmu.setReal(INPUTS, [1e180, 0, 0, 0, 0, 0, 0])
-    text = s.refused("doStep", 0.0, 0.05)  # three hits: the last one publishes LLA[3] = inf
-    assert "held outputs after the step are not finite (LLA[3] = inf)" in text, text
+    text = s.refused("doStep", 0.0, 0.05)  # three hits: the last one publishes a non-finite LLA
+    assert re.search(r"held outputs after the step are not finite \(LLA\[\d\] = -?(inf|nan)\)",
+                     text), text
     same(s.outputs()[HELD], before[HELD])
     s.free()
 

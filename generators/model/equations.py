@@ -18,6 +18,7 @@ DEG2RAD = math.pi / 180.0
 RAD2DEG = 180.0 / math.pi
 DEAD_ZONE = 2.220446049250313e-16
 BOWRING_PASSES = 32
+AXIS_COS_MU = 6.123233995736766e-17  # cos(π/2) in doubles: cos μ on the axis, as atan2 gave
 
 
 def P(name):
@@ -185,26 +186,53 @@ def lla_to_ecef(b, planet, mu, l, h):
     return [(N + h) * cmu * cl, (N + h) * cmu * sl, (N * (1.0 - planet.e2) + h) * smu]
 
 
+def _unit(b, name, a, c):
+    """(a, c) / |(a, c)|"""
+    inverse = b.let(f"{name}_inverse_norm", 1.0 / sqrt(a * a + c * c))
+    return a * inverse, c * inverse
+
+
 class Geodetic:
-    """μ, l, h of an ECEF position by Bowring's recursion, with the trig of μ and l kept."""
+    """μ, l, h of an ECEF position X = (x, y, z) by Bowring's recursion, exactly 32 passes, in
+    its trig-free form, with sin and cos of μ and l kept for the outputs.
+
+    s = √(x² + y²), l = atan2(y, x). The reduced latitude β is carried as the unit vector
+    (cβ, sβ), started from ((1 − f)·s, z) normalised. Each pass forms
+        D = s − e²·R·cβ³,  Z = z + e'²·b·sβ³      (so that μ = atan2(Z, D))
+    and then (cβ, sβ) = (D, (1 − f)·Z) normalised (each normalisation is one square root and
+    one division: the components are multiplied by 1/√(a² + c²)). After the 32nd pass
+    μ = atan2(Z, D), and (cos μ, sin μ) = (D, Z) normalised; a cos μ of exactly 0 (on the axis,
+    s = 0) is taken as 6.123233995736766e-17, the cos(π/2) of the atan2 form, so that the
+    transport rate's tan μ stays finite. h = s·cos μ + (z + e²·N(μ)·sin μ)·sin μ − N(μ). A μ
+    beyond ±π/2 (possible right at the axis) is folded back into [−π/2, π/2] and l turned by
+    π, then l is wrapped into [−π, π]. Only l and the final μ take an atan2; there is no
+    trigonometry inside the passes."""
 
     def __init__(self, b, planet, X):
         x, y, z = X
         s = b.let("axis_distance", sqrt(x * x + y * y))
         lon = b.let("longitude_raw", atan2(b, y, x))
-        beta = b.var("reduced_latitude", atan2(b, z, (1.0 - planet.f) * s))
-        mu = b.var("latitude_raw", 0.0)
+        one_minus_f = 1.0 - planet.f
+        c0, s0 = _unit(b, "start", one_minus_f * s, z)
+        cb = b.var("cos_beta", c0)
+        sb = b.var("sin_beta", s0)
+        D = b.var("bowring_d", 0.0)
+        Z = b.var("bowring_z", 0.0)
         ep2b = planet.ep2 * planet.b
         e2R = planet.e2 * planet.R
 
         def bowring_pass():
-            sb, cb = sin_cos(b, beta, "beta")
-            b.set(mu, atan2(b, z + ep2b * sb * sb * sb, s - e2R * cb * cb * cb))
-            smu, cmu = sin_cos(b, mu, "mu_pass")
-            b.set(beta, atan2(b, (1.0 - planet.f) * smu, cmu))
+            b.set(D, s - e2R * (cb * cb * cb))
+            b.set(Z, z + ep2b * (sb * sb * sb))
+            c_next, s_next = _unit(b, "beta", D, one_minus_f * Z)
+            b.set(cb, c_next)
+            b.set(sb, s_next)
 
         b.loop(BOWRING_PASSES, bowring_pass)
-        smu, cmu = sin_cos(b, mu, "mu_raw")
+        mu = b.let("latitude_raw", atan2(b, Z, D))
+        cmu_raw, smu_raw = _unit(b, "mu", D, Z)
+        smu = b.let("sin_mu_raw", smu_raw)
+        cmu = b.let("cos_mu_raw", select(ir.eq(cmu_raw, 0.0), AXIS_COS_MU, cmu_raw))
         N, _ = radii(b, planet, smu)
         self.h = b.let("altitude", s * cmu + (z + planet.e2 * N * smu) * smu - N)
         # at the axis atan2 may return |μ| > π/2: fold it back and turn the longitude over
