@@ -2,16 +2,15 @@
 """The main entry.
 
     python build.py                 generate every target, build the FMU, run the demo
-    python build.py generate --target {python,c,cpp,rust,java,matlab,vhdl,verilog,
-                                       systemverilog,st,all} [--config FILE] [--out DIR]
+    python build.py generate --target TARGET [--config FILE] [--out DIR]
+                                    (TARGET: one of the registry, generators/targets, or all)
     python build.py fmu [--config FILE] [--out DIR]
-    python build.py testbench --target {vhdl,verilog,systemverilog} --stimulus FILE ...
+    python build.py testbench --target HDL_TARGET --stimulus FILE ...
     python build.py simulink-export [--config FILE] [--out DIR]
     python build.py simulink-import MODEL [--block PATH] [--out config.json]
 
 Exit codes: 0 success, 1 a failed run, 2 bad input (the message names what is wrong).
 """
-import subprocess
 import sys
 import time
 from types import SimpleNamespace
@@ -36,21 +35,19 @@ def main_job(args) -> int:
     for w in config.warnings:
         print(f"warning: {w}")
     module = build_module(config)
-    for name in targets.ALL:
+    saturation = saturation_warning(config.values)
+    for name, target in targets.registry().items():
         started = time.monotonic()
         folder = generate(name, module)
         built = ""
-        if name in targets.SOFTWARE:
-            try:
-                targets.load(name).harness(folder)
-                built = ", harness built"
-            except subprocess.CalledProcessError as e:
-                raise RuntimeError(f"{name}: building the harness failed:\n{e.stderr}") from None
+        if target.builder is not None:
+            target.build(folder)
+            built = ", harness built"
         print(f"{name:14s} {folder.relative_to(BUILD.parent)}{built} "
               f"({time.monotonic() - started:.1f} s)")
-        warning = saturation_warning(config.values) if name == targets.HDL[0] else None
-        if warning:
-            print(f"{'':14s} note: {warning}")
+        if target.kind == "hdl" and saturation:
+            print(f"{'':14s} note: {saturation}")
+            saturation = None  # said once
     fmu = build_fmu(config, BUILD)
     print(f"{'fmu':14s} {fmu.relative_to(BUILD.parent)}")
     if not getattr(args, "no_demo", False):

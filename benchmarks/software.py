@@ -34,7 +34,7 @@ def target_ms_per_1000(target: str, values: dict, samples: int, repeats: int) ->
 
 def all_targets(values: dict, samples: dict, repeats: int, only=None) -> dict:
     out = {}
-    for name in targets.SOFTWARE:
+    for name in targets.of_kind("software"):
         if only is not None and name not in only:
             out[name] = {"status": "skipped (--quick)"}
         else:

@@ -12,6 +12,8 @@ from generators.model.config import Configuration
 from generators.pipeline import build_module
 
 ROOT = Path(__file__).resolve().parent.parent
+# the HDL targets need a small planet (docs/hdl.md), so they are asked for by name
+ALL_MEANS = "every software and PLC target (" + ", ".join(targets.of_kind("software", "plc")) + ")"
 BUILD = ROOT / "build"
 
 
@@ -54,13 +56,13 @@ def built_harness(target: str, config: Configuration | dict) -> list:
     stamp = folder / ".argv.json"
     if not stamp.exists():
         generate(target, build_module(config), folder)
-        stamp.write_text(json.dumps(targets.load(target).harness(folder)))
+        stamp.write_text(json.dumps(targets.load(target).build(folder)))
     return json.loads(stamp.read_text())
 
 
 def add_arguments(parser: argparse.ArgumentParser):
-    parser.add_argument("--target", required=True,
-                        help=f"one of {', '.join(targets.ALL)}, or all (the seven software targets)")
+    parser.add_argument("--target", required=True, metavar="TARGET",
+                        help=f"one of {', '.join(targets.NAMES)}; or all: {ALL_MEANS}")
     parser.add_argument("--config", help="JSON file of parameter values by FMU name")
     parser.add_argument("--out", help="output folder (default build/generated/<target>)")
 
@@ -69,13 +71,11 @@ def main(args) -> int:
     config = Configuration.load(args.config)
     for w in config.warnings:
         print(f"warning: {w}")
-    # "all": the seven software targets (the six languages and Structured Text); the HDL
-    # targets need a small planet (docs/hdl.md) and are asked for by name
-    names = targets.SOFTWARE + targets.PLC if args.target == "all" else [args.target]
+    names = targets.of_kind("software", "plc") if args.target == "all" else [args.target]
     targets.load(names[0])  # an unknown target is refused before anything is built
     module = build_module(config)
     for name in names:
-        if name in targets.HDL:
+        if targets.load(name).kind == "hdl":
             from generators.targets.hdl_ports import saturation_warning
             warning = saturation_warning(config.values)
             if warning:

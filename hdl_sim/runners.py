@@ -14,10 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from generators import targets
 from generators.model.variables import interface
 
-SIMULATORS = {"verilog": ["iverilog"], "systemverilog": ["iverilog", "verilator"],
-              "vhdl": ["ghdl"]}
 GHDL = ["--std=08"]
 
 
@@ -61,8 +60,9 @@ def _compile(steps, cwd):
 
 
 def build(bench, simulator: str) -> Build:
-    if simulator not in SIMULATORS[bench.target]:
-        raise ValueError(f"{bench.target} runs under {', '.join(SIMULATORS[bench.target])}, "
+    simulators = targets.load(bench.target).simulators
+    if simulator not in simulators:
+        raise ValueError(f"{bench.target} runs under {', '.join(simulators)}, "
                          f"not {simulator}")
     sources = [str(p.resolve()) for p in bench.sources]
     key = hashlib.sha256(json.dumps([simulator] + [Path(p).read_text() for p in sources])

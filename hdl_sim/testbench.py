@@ -26,10 +26,7 @@ from generators.targets.printer import environment
 from hdl_sim import reference
 
 TEMPLATES = Path(__file__).parent / "templates"
-HDL_TARGETS = ("vhdl", "verilog", "systemverilog")
-SUFFIX = {"vhdl": "vhd", "verilog": "v", "systemverilog": "sv"}
-PRINTER = {"vhdl": "VhdlPrinter", "verilog": "VerilogPrinter",
-           "systemverilog": "SystemVerilogPrinter"}
+HDL_TARGETS = targets.of_kind("hdl")
 DEFAULT_TOLERANCE = 1
 
 
@@ -63,17 +60,18 @@ def write_bench(target: str, config: dict, period: float, folder: Path,
         raise ValueError(f"unknown HDL target {target!r}; valid: {', '.join(HDL_TARGETS)}")
     folder = Path(folder)
     generate(target, build_module(config), folder)
-    printer = getattr(targets.load(target), PRINTER[target])(None)
+    declared = targets.load(target)
+    printer = declared.printer(None)
     template = "eom_tb.vhd.jinja" if target == "vhdl" else "eom_tb.v.jinja"
     face = block_interface(config["units"])
     text = environment(TEMPLATES).get_template(template).render(
         target=target, p=printer, tolerance=int(tolerance), inputs=face.inputs,
         outputs=face.outputs, period=printer.literal(period), n_inputs=face.sizes["u"],
         n_outputs=face.sizes["y"])
-    tb = folder / f"eom_tb.{SUFFIX[target]}"
+    tb = folder / f"eom_tb.{declared.suffix}"
     if not tb.exists() or tb.read_text() != text:
         tb.write_text(text)
-    return Bench(target, folder, [folder / f"eom_core.{SUFFIX[target]}", tb], period)
+    return Bench(target, folder, [folder / f"eom_core.{declared.suffix}", tb], period)
 
 
 def idle_cycles(sample: int) -> int:
@@ -144,7 +142,7 @@ def main(args) -> int:
         return 0
     from hdl_sim import runners
     ok = True
-    for simulator in runners.SIMULATORS[args.target]:
+    for simulator in targets.load(args.target).simulators:
         result = runners.run(runners.build(bench, simulator), folder / "samples.txt")
         print(result.summary())
         ok &= result.passed

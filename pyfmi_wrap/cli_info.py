@@ -8,6 +8,8 @@ from generators.model.variables import VARIABLES, unit_of
 
 def add_arguments(p: argparse.ArgumentParser):
     p.add_argument("--markdown", action="store_true", help="a Markdown table")
+    p.add_argument("--targets", action="store_true",
+                   help="the table of code-generation targets instead (Markdown)")
 
 
 def rows() -> list:
@@ -33,5 +35,9 @@ def table(markdown: bool = False) -> str:
 
 
 def main(args) -> int:
-    print(table(args.markdown))
+    if args.targets:
+        from generators import targets
+        print(targets.table())
+    else:
+        print(table(args.markdown))
     return 0

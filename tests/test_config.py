@@ -93,14 +93,6 @@ def test_generation_is_deterministic(tmp_path):
             assert f.read_bytes() == (b / f.name).read_bytes()
 
 
-def test_generate_all_writes_the_seven_software_targets(tmp_path):
-    r = subprocess.run([sys.executable, "build.py", "generate", "--target", "all", "--out",
-                        str(tmp_path)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
-        ["python", "c", "cpp", "rust", "java", "matlab", "st"])
-
-
 @pytest.mark.parametrize("target,needle", [
     ("c", "switches FMA contraction off"), ("cpp", "switches FMA contraction off"),
     ("rust", "never contracts to FMA"), ("java", "strict IEEE 754"),

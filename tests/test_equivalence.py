@@ -8,8 +8,6 @@ from generators import targets
 from tests.scenarios import SOFTWARE_SCENARIOS
 from tests.support import first_difference, run_target
 
-# Interpreted targets run a shorter (but still real) stretch of each scenario.
-SAMPLES = {"matlab": 200}
 
 
 @pytest.fixture(scope="module")
@@ -19,9 +17,9 @@ def c_outputs(tmp_path_factory):
 
 
 @pytest.mark.parametrize("scenario", SOFTWARE_SCENARIOS, ids=lambda s: s.name)
-@pytest.mark.parametrize("target", [t for t in targets.SOFTWARE if t != "c"])
+@pytest.mark.parametrize("target", [t for t in targets.of_kind("software") if t != "c"])
 def test_identical_to_c(target, scenario, c_outputs, tmp_path):
-    n = SAMPLES.get(target, scenario.samples)
+    n = targets.load(target).samples or scenario.samples  # interpreted targets run less
     got = run_target(target, scenario.config, scenario.rows(n), tmp_path)
     want = c_outputs[scenario.name][:n]
     assert got.shape == want.shape

@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from generators import targets
 from generators.model import config as configs
 from generators.model.variables import interface
 from generators.targets.hdl_ports import CODE_MAX, CODE_MIN
@@ -23,7 +24,7 @@ from hdl_sim.quantise import to_codes
 from hdl_sim.testbench import sample_period, write_bench, write_samples
 from tests.scenarios import HDL_SCENARIOS, SMALL_TUMBLING
 
-RUNS = [(t, s) for t, sims in runners.SIMULATORS.items() for s in sims]
+RUNS = [(t, s) for t in targets.of_kind("hdl") for s in targets.load(t).simulators]
 WORK = BUILD / "test-hdl"
 TOLERANCE = 1  # LSB
 

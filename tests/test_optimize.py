@@ -113,7 +113,7 @@ def _harness(module, folder):
     folder.mkdir()
     for name, text in c_target.render(module).items():
         (folder / name).write_text(text)
-    return c_target.harness(folder)
+    return c_target.TARGET.build(folder)
 
 
 @pytest.mark.parametrize("scenario", SOFTWARE_SCENARIOS, ids=lambda s: s.name)

@@ -124,8 +124,9 @@ def test_literals_follow_iec_real_literal_syntax():
 
 
 def test_harness_is_refused_with_a_reason(tmp_path):
-    with pytest.raises(ValueError, match="st_interpreter"):
-        st.harness(tmp_path)
+    from generators.targets import TargetError
+    with pytest.raises(TargetError, match="st_interpreter"):
+        st.TARGET.build(tmp_path)
 
 
 # ---------------------------------------------------------------- the interpreter stays honest

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from generators.targets.printer import header_lines, wrap_comment
 
+CAVEAT = ("Simulation only: the cores compute in real (IEEE doubles in Icarus, Verilator and "
+          "GHDL); only the ports are Q16.16.")
+HARNESS = "self-checking testbench against the C target (hdl_sim, build.py testbench)"
 WIDTH = 32           # bits of every port element
 FRACTION_BITS = 16   # Q16.16: value = code / 2**FRACTION_BITS
 SCALE = float(1 << FRACTION_BITS)

@@ -119,11 +119,11 @@ def array_sizes(module) -> dict:
     return {a.name: a.size for k in module.kernels for a in k.arrays}
 
 
-def render_folded(module, printer: DeclaringPrinter, target: str, templates, names) -> dict:
+def render_folded(module, printer: DeclaringPrinter, target, templates, names) -> dict:
     """The named templates of a declare-at-first-assignment language (// comments), which
     exports folded parameters only."""
     if not module.folded:
-        raise ValueError(f"the {target} target exports folded parameters only")
+        raise ValueError(f"the {target.name} target exports folded parameters only")
     env = environment(templates)
     ctx = dict(module=module, p=printer, header=wrap_comment(header_lines(module, target), "// "),
                natives=printer.natives_used(), sizes=array_sizes(module), wrap=wrap_comment)

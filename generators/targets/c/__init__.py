@@ -6,6 +6,7 @@ import subprocess
 from pathlib import Path
 
 from generators.targets.printer import Printer, environment, header_lines, wrap_comment
+from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra",
@@ -47,7 +48,7 @@ def render(module) -> dict:
     face = module.interface
     width = max([len(r.others) for r in face.rules] + [len(w.quotes) for w in face.warnings]
                 + [1])
-    ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "c"), " * "),
+    ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, TARGET), " * "),
                natives=p.natives_used(), rules=face.rules, warnings=face.warnings,
                n_quotes=width, quotes=lambda qs: _quotes(qs, width),
                parameters=module.interface.scalars(module.interface.parameters),
@@ -62,3 +63,10 @@ def harness(folder: Path) -> list:
     subprocess.run(["gcc", *CFLAGS, "-o", str(exe), str(folder / "harness.c"),
                     str(folder / "eom_core.c"), "-lm"], check=True, capture_output=True, text=True)
     return [str(exe)]
+
+
+CAVEAT = ("Compile without fast-math; the file itself switches FMA contraction off (GCC and "
+          "clang pragmas), so every operation is rounded as written and the doubles equal "
+          "every other target's.")
+TARGET = Target("c", "C99", "software", CAVEAT,
+                "eom_core.h, eom_core.c (the block, kernels), harness.c", render, harness)

@@ -6,7 +6,9 @@ import subprocess
 from pathlib import Path
 
 from generators import ir
+from generators.targets.c import CAVEAT
 from generators.targets.scopes import DeclaringPrinter, render_folded
+from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
 CXXFLAGS = ["-std=c++17", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra",
@@ -37,7 +39,7 @@ class CppPrinter(DeclaringPrinter):
 
 
 def render(module) -> dict:
-    return render_folded(module, CppPrinter(module), "cpp", TEMPLATES,
+    return render_folded(module, CppPrinter(module), TARGET, TEMPLATES,
                          ("eom6dof_block.hpp", "eom6dof_block.cpp", "harness.cpp"))
 
 
@@ -53,3 +55,8 @@ def harness(folder: Path) -> list:
     if done.returncode:
         raise RuntimeError(f"{' '.join(argv)} failed:\n{done.stderr}")
     return [str(Path(folder) / "harness")]
+
+
+TARGET = Target("cpp", "C++17", "software", CAVEAT,
+                "eom6dof_block.hpp, eom6dof_block.cpp (class eom6dof::Block), harness.cpp",
+                render, harness)

@@ -10,6 +10,7 @@ from generators import ir
 from generators.ir import Var
 from generators.targets.printer import Printer, environment, header_lines, wrap_comment
 from generators.targets.scopes import placements
+from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
 PACKAGE = "eom6dof"
@@ -84,7 +85,7 @@ def render(module: ir.Module) -> dict:
     env = environment(TEMPLATES)
     kernels = {k.name: p.kernel_name(k) for k in module.kernels}
     ctx = dict(module=module, p=p, kernels=kernels, package=PACKAGE, sizes=module.interface.sizes,
-               natives=p.natives_used(), header=wrap_comment(header_lines(module, "java"), " * "))
+               natives=p.natives_used(), header=wrap_comment(header_lines(module, TARGET), " * "))
     return {f"{PACKAGE}/{name}.java": env.get_template(f"{name}.java.jinja").render(**ctx)
             for name in ("Block", "Harness")}
 
@@ -96,3 +97,9 @@ def harness(folder: Path) -> list:
     subprocess.run(JAVAC + ["-d", str(classes), *sources], check=True, capture_output=True,
                    text=True)
     return ["java", "-cp", str(classes), f"{PACKAGE}.Harness"]
+
+
+TARGET = Target(
+    "java", "Java 17", "software",
+    "Java 17 arithmetic is strict IEEE 754 (no FMA contraction, no extended precision); "
+    "nothing to set.", "eom6dof/Block.java, eom6dof/Harness.java", render, harness)

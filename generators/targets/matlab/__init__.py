@@ -12,6 +12,7 @@ from pathlib import Path
 
 from generators import ir
 from generators.targets.printer import Printer, environment, header_lines, wrap_comment
+from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
 PREFIX = "eom6dof_"
@@ -72,7 +73,7 @@ def render(module: ir.Module) -> dict:
     p = MatlabPrinter(module)
     env = environment(TEMPLATES)
     kernels = {k.name: k for k in module.kernels}
-    header = wrap_comment(header_lines(module, "matlab"), "% ")
+    header = wrap_comment(header_lines(module, TARGET), "% ")
     files = {}
     for f in module.functions:
         result = next(n for n in ("result", "result_", "result__") if n not in f.locals)
@@ -90,3 +91,10 @@ def render(module: ir.Module) -> dict:
 def harness(folder: Path) -> list:
     folder = Path(folder)
     return OCTAVE + ["--path", str(folder), str(folder / f"run_{PREFIX}harness.m")]
+
+
+TARGET = Target(
+    "matlab", "MATLAB / GNU Octave", "software",
+    "MATLAB and GNU Octave compute scalars in IEEE doubles rounded as written; nothing to set.",
+    "eom6dof_init.m, _outputs.m, _update.m, _derivatives.m, one file per function, the harness",
+    render, harness, samples=200)  # Octave interprets: a shorter, still real, stretch

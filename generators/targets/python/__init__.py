@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 from generators.targets.printer import Printer, environment, header_lines, wrap_comment
+from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
 
@@ -40,7 +41,7 @@ def _nonzero_literal(text: str) -> bool:
 def render(module) -> dict:
     p = PythonPrinter(module)
     env = environment(TEMPLATES)
-    ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, "python"), "# "),
+    ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, TARGET), "# "),
                sizes=module.interface.sizes)
     return {"eom6dof_block.py": env.get_template("block.py.jinja").render(**ctx),
             "harness.py": env.get_template("harness.py.jinja").render(**ctx)}
@@ -48,3 +49,9 @@ def render(module) -> dict:
 
 def harness(folder: Path) -> list:
     return [sys.executable, str(Path(folder) / "harness.py")]
+
+
+TARGET = Target(
+    "python", "Python 3", "software",
+    "CPython floats are IEEE doubles rounded as written; nothing to set.",
+    "eom6dof_block.py (functions and class Block), harness.py", render, harness)

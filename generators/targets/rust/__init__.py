@@ -9,6 +9,7 @@ from generators import ir
 from generators.ir import Select, Var
 from generators.targets.printer import PREC
 from generators.targets.scopes import DeclaringPrinter, render_folded
+from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
 RUSTFLAGS = ["--edition", "2021", "-O", "-D", "warnings"]
@@ -86,7 +87,7 @@ class RustPrinter(DeclaringPrinter):
 
 
 def render(module) -> dict:
-    return render_folded(module, RustPrinter(module), "rust", TEMPLATES,
+    return render_folded(module, RustPrinter(module), TARGET, TEMPLATES,
                          ("eom6dof_block.rs", "harness.rs"))
 
 
@@ -106,3 +107,9 @@ def harness(folder: Path) -> list:
         if done.returncode:
             raise RuntimeError(f"{' '.join(argv)} failed:\n{done.stderr}")
     return [str(Path(folder) / "harness")]
+
+
+TARGET = Target(
+    "rust", "Rust (std only)", "software",
+    "rustc never contracts to FMA or uses fast-math unless asked; nothing to set.",
+    "eom6dof_block.rs (struct Block), harness.rs", render, harness)

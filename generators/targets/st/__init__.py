@@ -14,6 +14,7 @@ from pathlib import Path
 from generators import ir
 from generators.ir import ArgRef
 from generators.targets.printer import RESERVED, Printer, environment, header_lines
+from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
 SAMPLE_LENGTH = "T_sample"  # the kernels' T; a bare T is the TIME literal prefix in some lexers
@@ -267,11 +268,15 @@ def render(module) -> dict:
     env = environment(TEMPLATES)
     env.filters["comment"] = comment
     name = module.interface.identifier
-    ctx = dict(pous=pous, header=header_lines(module, "st"), project=name)
+    ctx = dict(pous=pous, header=header_lines(module, TARGET), project=name)
     return {f"{name}.st": env.get_template("pous.st.jinja").render(**ctx),
             f"{name}.xml": env.get_template("pous.xml.jinja").render(**ctx)}
 
 
-def harness(folder: Path) -> list:
-    raise ValueError("the st target has no runnable harness (no ST runtime is packaged); "
-                     "tests run the generated .st with tests/st_interpreter.py (docs/plc.md)")
+TARGET = Target(
+    "st", "IEC 61131-3 Structured Text", "plc",
+    "The PLC must compute LREAL as IEEE 754 binary64 with every operation rounded as written "
+    "(no fused multiply-add, no fast-math optimisation).",
+    "<model>.st (FUNCTION_BLOCK and FUNCTIONs), <model>.xml (the same POUs as PLCopen TC6 XML)",
+    render, harness="no PLC runtime is packaged: the tests run the .st in a strict interpreter "
+    "(tests/st_interpreter.py, docs/plc.md)")

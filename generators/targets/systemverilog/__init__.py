@@ -13,6 +13,7 @@ import jinja2
 from generators.targets.printer import environment
 from generators.targets.verilog import TEMPLATES as VERILOG_TEMPLATES, VerilogPrinter, context
 from generators.targets import hdl_ports as interface
+from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
 
@@ -40,5 +41,10 @@ class SystemVerilogPrinter(VerilogPrinter):
 def render(module) -> dict:
     env = environment(TEMPLATES)
     env.loader = jinja2.FileSystemLoader([str(TEMPLATES), str(VERILOG_TEMPLATES)])
-    ctx = context(module, SystemVerilogPrinter(module), "systemverilog", LAYOUT)
+    ctx = context(module, SystemVerilogPrinter(module), TARGET, LAYOUT)
     return {"eom_core.sv": env.get_template("eom_core.sv.jinja").render(**ctx)}
+
+
+TARGET = Target("systemverilog", "SystemVerilog (IEEE 1800-2012)", "hdl", interface.CAVEAT,
+                "eom_core.sv (module eom_core)", render, harness=interface.HARNESS, suffix="sv",
+                printer=SystemVerilogPrinter, simulators=("iverilog", "verilator"))

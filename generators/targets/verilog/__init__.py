@@ -11,6 +11,7 @@ from pathlib import Path
 from generators import ir
 from generators.targets.printer import Printer, environment
 from generators.targets import hdl_ports as interface
+from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
 
@@ -79,9 +80,9 @@ def array_sizes(module) -> list:
     return [("x", sizes["x"]), ("u", sizes["u"]), ("y", sizes["y"]), ("x_next", sizes["x"])]
 
 
-def context(module, printer: VerilogPrinter, target: str, layout: str) -> dict:
+def context(module, printer: VerilogPrinter, target, layout: str) -> dict:
     if not module.folded:
-        raise ValueError(f"the {target} target prints folded parameters only")
+        raise ValueError(f"the {target.name} target prints folded parameters only")
     printer.check_names()
     inputs, outputs = interface.ports(module)
     return dict(module=module, p=printer, inputs=inputs, outputs=outputs,
@@ -97,5 +98,10 @@ LAYOUT = ("Verilog-2005 has no array ports: each port is a flattened bus of 32-b
 
 def render(module) -> dict:
     env = environment(TEMPLATES)
-    ctx = context(module, VerilogPrinter(module), "verilog", LAYOUT)
+    ctx = context(module, VerilogPrinter(module), TARGET, LAYOUT)
     return {"eom_core.v": env.get_template("eom_core.v.jinja").render(**ctx)}
+
+
+TARGET = Target("verilog", "Verilog-2005", "hdl", interface.CAVEAT, "eom_core.v (module eom_core)",
+                render, harness=interface.HARNESS, suffix="v", printer=VerilogPrinter,
+                simulators=("iverilog",))

@@ -21,6 +21,7 @@ from pathlib import Path
 from generators import ir
 from generators.targets.printer import PREC, Printer, environment
 from generators.targets import hdl_ports as interface
+from generators.targets.target import Target
 from generators.targets.verilog import array_sizes
 
 TEMPLATES = Path(__file__).parent / "templates"
@@ -120,5 +121,11 @@ def render(module) -> dict:
     inputs, outputs = interface.ports(module)
     ctx = dict(module=module, p=p, inputs=inputs, outputs=outputs, sizes=module.interface.sizes,
                period=p.literal(interface.sample_period(module)), natives=p.natives_used(),
-               header=interface.header(module, "vhdl", "-- ", LAYOUT))
+               header=interface.header(module, TARGET, "-- ", LAYOUT))
     return {"eom_core.vhd": env.get_template("eom_core.vhd.jinja").render(**ctx)}
+
+
+TARGET = Target("vhdl", "VHDL-2008", "hdl", interface.CAVEAT,
+                "eom_core.vhd (entity eom_core, package eom_core_pkg)", render,
+                harness=interface.HARNESS, suffix="vhd", printer=VhdlPrinter,
+                simulators=("ghdl",))
