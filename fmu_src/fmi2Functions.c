@@ -915,7 +915,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes
         return fail(c, f, "refused: the checksum (CRC-32) does not match: a corrupted state");
     memcpy(&got, bytes, sizeof got);
     if (memcmp(got.guid, want.guid, GUID_BYTES) != 0)
-        return fail(c, f, "refused: serialized by an FMU with another interface (GUID)");
+        return fail(c, f, "refused: serialized by an FMU of another interface or another configuration (GUID)");
     if (memcmp(got.configuration, want.configuration, CONFIGURATION_BYTES) != 0)
         return fail(c, f, "refused: serialized by a build of another configuration (units or "
                     "parameter start values: configuration " FMU_CONFIGURATION_ID " here)");

@@ -24,7 +24,8 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Error)
 from fmpy.validation import validate_fmu
 
-from generators.fmu import cached_fmu, compile_binary
+from generators.fmu import cached_fmu, compile_binary, guid as fmu_guid
+from generators.model.config import Configuration
 from generators.model import rules
 from generators.model import variables as table
 from tests import scenarios
@@ -185,7 +186,8 @@ def test_archive_layout_and_exports(default):
 def test_model_description_follows_the_variable_table():
     md = read_model_description(str(cached_fmu({})))
     by = {v.name: v for v in md.modelVariables}
-    assert md.variableNamingConvention == "structured" and md.guid == table.interface_guid()
+    assert md.variableNamingConvention == "structured"
+    assert md.guid == fmu_guid(Configuration.of({}))
     assert md.coSimulation.modelIdentifier == table.MODEL_IDENTIFIER
     cs = md.coSimulation
     assert cs.canHandleVariableCommunicationStepSize and cs.canGetAndSetFMUstate
@@ -601,7 +603,7 @@ def test_instance_name_is_copied_guid_checked_and_free_null_is_a_no_op(default):
     lib = library(default)
     names = []
     cb = callbacks(lambda env, name, status, cat, msg: names.append(name))
-    guid = table.interface_guid().encode()
+    guid = read_model_description(str(default)).guid.encode()
     buffer = ctypes.create_string_buffer(b"original")
     c = lib.fmi2Instantiate(buffer, 1, guid, b"", ctypes.byref(cb), 0, 1)
     assert c
@@ -623,7 +625,7 @@ def rss_kb() -> int:
 def test_ten_thousand_instantiate_free_cycles_do_not_grow_memory(default):
     lib = library(default)
     cb = callbacks()
-    guid = table.interface_guid().encode()
+    guid = read_model_description(str(default)).guid.encode()
 
     def cycles(n):
         for _ in range(n):
@@ -657,3 +659,12 @@ def test_source_fmu_compiles_with_fmpy_and_gives_the_same_results(default, tmp_p
     same(b.run(rows), a.run(rows))
     a.free()
     b.free()
+
+
+def test_fmus_of_different_configurations_have_different_guids():
+    """The GUID identifies the modelDescription, which carries the start values."""
+    guids = {read_model_description(str(cached_fmu(values))).guid
+             for values in ({}, {"initial_mass": 1.5}, {"units": "English (Velocity in ft/s)",
+                                                         "equatorial_radius": 20925646.325})}
+    assert len(guids) == 3
+    assert read_model_description(str(cached_fmu({}))).guid == fmu_guid(Configuration.of({}))

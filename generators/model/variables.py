@@ -190,10 +190,12 @@ def unit_of(v: Variable, k: int, units: str = UNIT_SYSTEMS[0]) -> str:
     return QUANTITIES[v.quantity_of(k)][UNIT_SYSTEMS.index(units)]
 
 
-def interface_guid() -> str:
-    """Changes whenever the interface changes: a hash of the whole table."""
+def interface_guid(configuration: str = "") -> str:
+    """Changes whenever the interface changes (a hash of the whole table) or, given the
+    identity of a configuration, whenever that does: an FMU's GUID identifies its
+    modelDescription, which carries the start values."""
     text = repr([(v.name, v.causality, v.shape, v.quantity, v.type, v.default)
-                 for v in VARIABLES]) + repr(value_references())
+                 for v in VARIABLES]) + repr(value_references()) + configuration
     h = hashlib.sha256(text.encode()).hexdigest()
     return "{%s-%s-%s-%s-%s}" % (h[:8], h[8:12], h[12:16], h[16:20], h[20:32])
 
