@@ -22,6 +22,7 @@ import pytest
 from generators.model import variables as table
 from tests.test_fmu import (HELD, INPUTS, OUTPUTS, SAMPLED, TANK, VR, Slave, same, unzipped,
                             wobbly_rows)
+from tests.test_fmu import default, sampled  # noqa: F401 (the FMU fixtures, shared)
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -71,14 +72,6 @@ def blob_of(s: Slave) -> bytes:
     return blob
 
 
-@pytest.fixture(scope="module")
-def default():
-    return unzipped({})
-
-
-@pytest.fixture(scope="module")
-def sampled():
-    return unzipped(SAMPLED)
 
 
 # ---------------------------------------------------------------- 1. non-finite outputs

@@ -10,6 +10,15 @@ import math
 from dataclasses import dataclass
 
 
+def scalar_names(name: str, shape: tuple) -> list:
+    """The structured names of a group's elements: x, x[1].., x[1,1].. (matrices row-major)."""
+    if not shape:
+        return [name]
+    if len(shape) == 1:
+        return [f"{name}[{i + 1}]" for i in range(shape[0])]
+    return [f"{name}[{i + 1},{j + 1}]" for i in range(shape[0]) for j in range(shape[1])]
+
+
 @dataclass(frozen=True)
 class Group:
     """A named run of an array's elements: a port, a state or a parameter (matrices
@@ -25,12 +34,7 @@ class Group:
         return math.prod(self.shape) if self.shape else 1
 
     def scalar_names(self) -> list:
-        if not self.shape:
-            return [self.name]
-        if len(self.shape) == 1:
-            return [f"{self.name}[{i + 1}]" for i in range(self.shape[0])]
-        return [f"{self.name}[{i + 1},{j + 1}]" for i in range(self.shape[0])
-                for j in range(self.shape[1])]
+        return scalar_names(self.name, self.shape)
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import hashlib
 import math
 from dataclasses import dataclass
 
-from generators.ir.interface import Group, Interface
+from generators.ir.interface import Group, Interface, scalar_names
 
 BLOCK_NAME = "EOM 6DOF Simple Variable Mass ECEF Quaternion"
 MODEL_IDENTIFIER = "EOM_6DOF_Simple_Variable_Mass_ECEF_Quaternion"
@@ -54,12 +54,7 @@ class Variable:
         return math.prod(self.shape) if self.shape else 1
 
     def scalar_names(self) -> list:
-        if not self.shape:
-            return [self.name]
-        if len(self.shape) == 1:
-            return [f"{self.name}[{i + 1}]" for i in range(self.shape[0])]
-        return [f"{self.name}[{i + 1},{j + 1}]" for i in range(self.shape[0])
-                for j in range(self.shape[1])]
+        return scalar_names(self.name, self.shape)
 
     def quantity_of(self, k: int) -> str:
         return self.quantity[k] if isinstance(self.quantity, tuple) else self.quantity
