@@ -9,8 +9,9 @@ prints. Each step's input is the previous step's output:
               only subtrees are hoisted into derived constants ``d`` that ``prepare`` fills
               once, and ``check_parameters`` reports the first broken rule, as the FMU needs;
 3. speed      common subexpressions (generators/optimize.py);
-4. (the derivative pass of Model Exchange goes here: it needs the elementary functions as
-              calls, so it runs before step 5 inlines any of them);
+4. derivatives generators/ir/derivative.py's forward(): tangent kernels for Model Exchange
+              and linearisation go here (not yet wired into a target); it needs the elementary
+              functions as calls, so it runs before step 5 inlines any of them;
 5. speed      sin and cos of one angle from one argument reduction (fuse_sin_cos);
 6. lowering   per target, when it prints (Printer.lowered: selects as ifs where a language has
               no conditional expression).
