@@ -88,3 +88,20 @@ def test_unknown_arrays_and_truth_values_are_refused(runtime):
                [Assign(ArgRef("y", 0), ArgRef("x", 0) > 0.0)])
     with pytest.raises(TypeError, match="truth value"):
         forward(k, ["x"])
+
+
+def test_a_transparent_dead_zone_passes_the_raw_tangent():
+    """The Vb' dead zone (|a| <= eps gives 0) would cut the derivative; listed as transparent
+    the zone takes the tangent of the value before it."""
+    raw, zone = Var("acc_raw"), Var("zone")
+    a = ArgRef("x", 0)
+    eps = 2.220446049250313e-16
+    body = [Assign(raw, 2.0 * a),
+            Assign(zone, ir.select(raw > eps, raw - eps, ir.select(raw < -eps, raw + eps, 0.0))),
+            Assign(ArgRef("y", 0), zone)]
+    k = Kernel("dz", "", [Array("x", 1), Array("y", 1, True)], body)
+    ev = ir.Evaluator([])
+    assert ev.kernel(forward(k, ["x"]), x=[0.0], d_x=[1.0])["d_y"] == [0.0]
+    clear = forward(k, ["x"], transparent={"zone": "acc_raw"})
+    assert ev.kernel(clear, x=[0.0], d_x=[1.0])["d_y"] == [2.0]
+    assert ev.kernel(clear, x=[3.0], d_x=[1.0])["d_y"] == [2.0]
