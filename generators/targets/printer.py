@@ -269,6 +269,13 @@ def environment(folder: Path) -> jinja2.Environment:
                               undefined=jinja2.StrictUndefined)
 
 
+def layout(module: ir.Module) -> dict:
+    """The groups of u, x and y (name, offset, size, description): what the generated code's
+    named offsets are made of."""
+    face = module.interface
+    return {"u": face.inputs, "x": face.states, "y": face.outputs}
+
+
 def header_lines(module: ir.Module, target) -> list:
     """What generated this file, from which configuration, and how to build it."""
     if module.folded:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from generators import ir
 from generators.ir import Assign, Var
-from generators.targets.printer import (Printer, environment, header_lines, wrap_comment)
+from generators.targets.printer import Printer, environment, header_lines, layout, wrap_comment
 
 
 @dataclass(frozen=True)
@@ -126,5 +126,6 @@ def render_folded(module, printer: DeclaringPrinter, target, templates, names) -
         raise ValueError(f"the {target.name} target exports folded parameters only")
     env = environment(templates)
     ctx = dict(module=module, p=printer, header=wrap_comment(header_lines(module, target), "// "),
-               natives=printer.natives_used(), sizes=array_sizes(module), wrap=wrap_comment)
+               natives=printer.natives_used(), sizes=array_sizes(module), wrap=wrap_comment,
+               layout=layout(module))
     return {name: env.get_template(name + ".jinja").render(**ctx) for name in names}

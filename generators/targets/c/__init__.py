@@ -5,7 +5,7 @@ import json
 import subprocess
 from pathlib import Path
 
-from generators.targets.printer import Printer, environment, header_lines, wrap_comment
+from generators.targets.printer import Printer, environment, header_lines, layout, wrap_comment
 from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
@@ -52,7 +52,7 @@ def render(module) -> dict:
                natives=p.natives_used(), rules=face.rules, warnings=face.warnings,
                n_quotes=width, quotes=lambda qs: _quotes(qs, width),
                parameters=module.interface.scalars(module.interface.parameters),
-               sizes=module.interface.sizes)
+               sizes=module.interface.sizes, layout=layout(module))
     names = ("eom_core.h", "eom_core.c") + (("harness.c",) if module.folded else ())
     return {name: env.get_template(name + ".jinja").render(**ctx) for name in names}
 

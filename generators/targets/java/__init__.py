@@ -8,7 +8,7 @@ from pathlib import Path
 
 from generators import ir
 from generators.ir import Var
-from generators.targets.printer import Printer, environment, header_lines, wrap_comment
+from generators.targets.printer import Printer, environment, header_lines, layout, wrap_comment
 from generators.targets.scopes import placements
 from generators.targets.target import Target
 
@@ -85,6 +85,7 @@ def render(module: ir.Module) -> dict:
     env = environment(TEMPLATES)
     kernels = {k.name: p.kernel_name(k) for k in module.kernels}
     ctx = dict(module=module, p=p, kernels=kernels, package=PACKAGE, sizes=module.interface.sizes,
+               layout=layout(module),
                natives=p.natives_used(), header=wrap_comment(header_lines(module, TARGET), " * "))
     return {f"{PACKAGE}/{name}.java": env.get_template(f"{name}.java.jinja").render(**ctx)
             for name in ("Block", "Harness")}

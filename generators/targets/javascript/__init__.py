@@ -10,7 +10,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from generators.targets.printer import Printer, environment, header_lines, wrap_comment
+from generators.targets.printer import Printer, environment, header_lines, layout, wrap_comment
 from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
@@ -38,7 +38,8 @@ def render(module) -> dict:
     p = JavaScriptPrinter(module)
     env = environment(TEMPLATES)
     ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, TARGET), "// "),
-               natives=p.natives_used(), sizes=module.interface.sizes)
+               natives=p.natives_used(), sizes=module.interface.sizes, layout=layout(module),
+               names={k: module.interface.scalars(g) for k, g in layout(module).items()})
     return {name: env.get_template(name + ".jinja").render(**ctx)
             for name in ("eom6dof_block.mjs", "harness.mjs")}
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from generators import ir
-from generators.targets.printer import Printer, environment, header_lines, wrap_comment
+from generators.targets.printer import Printer, environment, header_lines, layout, wrap_comment
 from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
@@ -80,9 +80,9 @@ def render(module: ir.Module) -> dict:
         files[p.function_name(f.name) + ".m"] = env.get_template("function.m.jinja").render(
             p=p, f=f, result=result, header=header)
     sizes = module.interface.sizes
-    for name in ("init", "inputs", "outputs", "derivatives", "update", "harness"):
+    for name in ("init", "inputs", "outputs", "derivatives", "update", "harness", "layout"):
         files[PREFIX + name + ".m"] = env.get_template(name + ".m.jinja").render(
-            p=p, k=kernels, header=header, prefix=PREFIX, sizes=sizes)
+            p=p, k=kernels, header=header, prefix=PREFIX, sizes=sizes, layout=layout(module))
     files["run_" + PREFIX + "harness.m"] = env.get_template("run_harness.m.jinja").render(
         header=header, prefix=PREFIX, sizes=sizes)
     return files

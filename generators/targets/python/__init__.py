@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from generators.targets.printer import Printer, environment, header_lines, wrap_comment
+from generators.targets.printer import Printer, environment, header_lines, layout, wrap_comment
 from generators.targets.target import Target
 
 TEMPLATES = Path(__file__).parent / "templates"
@@ -42,7 +42,8 @@ def render(module) -> dict:
     p = PythonPrinter(module)
     env = environment(TEMPLATES)
     ctx = dict(module=module, p=p, header=wrap_comment(header_lines(module, TARGET), "# "),
-               sizes=module.interface.sizes)
+               sizes=module.interface.sizes, layout=layout(module),
+               names={k: module.interface.scalars(g) for k, g in layout(module).items()})
     return {"eom6dof_block.py": env.get_template("block.py.jinja").render(**ctx),
             "harness.py": env.get_template("harness.py.jinja").render(**ctx)}
 
