@@ -7,8 +7,14 @@ construct (never guessed):
 - POUs: FUNCTION (VAR_INPUT, VAR) and FUNCTION_BLOCK (VAR_INPUT, VAR_OUTPUT, VAR, VAR_TEMP);
   the block is called from Python (``Program(text).instance(name)``), not from ST.
 - Types: LREAL (a Python float, IEEE double), DINT (a Python int, range-checked), BOOL, and
-  ARRAY[lo..hi(, lo..hi)] OF LREAL with bounds-checked subscripts. No implicit conversions:
-  an operator's operands must have one type.
+  ARRAY[lo..hi(, lo..hi)] OF LREAL with bounds-checked subscripts, written out or named by a
+  ``TYPE name : ARRAY[..] OF LREAL; END_TYPE`` (one per TYPE block, as blark parses it). No
+  implicit conversions: an operator's operands must have one type.
+- What matiec (iec2c) rejects or miscompiles is refused too: a real literal outside the
+  single-precision range (matiec reads literals with strtof), an ARRAY in a FUNCTION_BLOCK's
+  VAR_TEMP (matiec emits invalid C for it), and an array port (VAR_INPUT, VAR_OUTPUT) whose
+  type is written out instead of named (matiec matches array types by name, so no caller's
+  variable could be passed to it without iec2c's -l flag).
 - Statements: assignment, IF/ELSIF/ELSE, FOR with a DINT counter (positive step).
 - Expressions: literals, variables, array elements, + - * / (IEEE division), unary -, the six
   comparisons, AND OR XOR NOT, calls of the program's functions (positional or formal
@@ -20,11 +26,15 @@ hundreds of samples.
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 from blark import parse_source_code
 from blark import transform as tf
 
 DINT_RANGE = (-2 ** 31, 2 ** 31 - 1)
+# The magnitudes a real literal may have besides 0: single precision's normal range, which
+# matiec's strtof reading of a literal accepts without overflow or underflow.
+SINGLE_RANGE = (Fraction(2) ** -126, Fraction(float.fromhex("0x1.fffffep+127")))
 DEFAULTS = {"LREAL": 0.0, "DINT": 0, "BOOL": False}
 NUMERIC = {"LREAL", "DINT"}
 
@@ -139,30 +149,31 @@ class Pou:
             if not isinstance(spec, tf.SimpleSpecification):
                 _reject(spec, "type")
             type_ = str(spec.type).upper()
-            if type_ not in DEFAULTS:
-                raise STError(f"unsupported type {type_}")
-            init = None if item.init.value is None else _constant(item.init.value, type_)
             dims = ()
+            if type_ in self.program.types:
+                dims = self.program.types[type_]
+                type_ = "LREAL"
+                if item.init.value is not None:
+                    _reject(item.init, "array initialisation")
+                init = None
+            elif type_ not in DEFAULTS:
+                raise STError(f"unsupported type {type_}")
+            else:
+                init = None if item.init.value is None else _constant(item.init.value, type_)
         elif isinstance(item, tf.ArrayVariableInitDeclaration):
-            init_ = item.init
-            if init_.indirection is not None or init_.value is not None:
-                _reject(init_, "array initialisation")
-            spec = init_.spec
-            base = spec.type
-            if not isinstance(base, tf.DataType) or base.indirection is not None \
-                    or str(base.type_name).upper() != "LREAL":
-                _reject(base, "array element type (only LREAL)")
-            dims = []
-            for r in spec.subranges:
-                if not isinstance(r, tf.PartialSubrange):
-                    _reject(r, "array range")
-                dims.append((_constant(r.start, "DINT"), _constant(r.stop, "DINT")))
-            type_, init = "LREAL", None
+            if section in ("input", "output"):
+                names = ", ".join(str(v.variable.name) for v in item.variables)
+                raise STError(f"{self.name}: anonymous ARRAY type on {section} {names}: matiec "
+                              "matches array types by name, so declare a TYPE and use it")
+            dims, type_, init = _array_dims(item.init), "LREAL", None
         else:
             _reject(item, "declaration")
         for v in item.variables:
             if v.location is not None:
                 _reject(v, "located variable (AT %...)")
+            if dims and section == "temp":
+                raise STError(f"{self.name}: ARRAY {v.variable.name} in a FUNCTION_BLOCK's "
+                              "VAR_TEMP (matiec emits invalid C for it): declare it in VAR")
             self._declare(str(v.variable.name), type_, tuple(dims), section, init)
 
     # ------------------------------------------------------------ compile
@@ -404,6 +415,23 @@ class Pou:
         return out
 
 
+def _array_dims(init) -> tuple:
+    """((lo, hi), ...) of an ARRAY[..] OF LREAL specification without initial values."""
+    if init.indirection is not None or init.value is not None:
+        _reject(init, "array initialisation")
+    spec = init.spec
+    base = spec.type
+    if not isinstance(base, tf.DataType) or base.indirection is not None \
+            or str(base.type_name).upper() != "LREAL":
+        _reject(base, "array element type (only LREAL)")
+    dims = []
+    for r in spec.subranges:
+        if not isinstance(r, tf.PartialSubrange):
+            _reject(r, "array range")
+        dims.append((_constant(r.start, "DINT"), _constant(r.stop, "DINT")))
+    return tuple(dims)
+
+
 def _return_type(node):
     spec = getattr(node, "type", node)
     if isinstance(node, tf.IndirectSimpleSpecification) and (
@@ -419,7 +447,11 @@ def _constant(node, type_):
     if isinstance(node, tf.Boolean) and type_ == "BOOL":
         return str(node.value).upper() == "TRUE"
     if isinstance(node, tf.Real) and type_ == "LREAL" and node.type_name is None:
-        return float(str(node.value).replace("_", ""))
+        text = str(node.value).replace("_", "")
+        if not (Fraction(text) == 0 or SINGLE_RANGE[0] <= abs(Fraction(text)) <= SINGLE_RANGE[1]):
+            raise STError(f"real literal {text} outside the single-precision range "
+                          "(matiec reads literals with strtof): write it as a product")
+        return float(text)
     if isinstance(node, tf.Integer) and type_ == "DINT" and node.type_name is None \
             and "#" not in str(node.value):
         return _dint(int(str(node.value).replace("_", "")))
@@ -467,18 +499,36 @@ class Program:
     def __init__(self, text: str, tree=None):
         tree = tree if tree is not None else parse(text)
         self.pous: dict = {}
+        self.types: dict = {}   # upper-case name -> dims of the named ARRAY OF LREAL types
         for item in tree.items:
+            if isinstance(item, tf.DataTypeDeclaration):
+                self._type(item)
+        for item in tree.items:
+            if isinstance(item, tf.DataTypeDeclaration):
+                continue
             kind = {tf.Function: "FUNCTION", tf.FunctionBlock: "FUNCTION_BLOCK"}.get(type(item))
             if kind is None:
-                _reject(item, "program item (only FUNCTION and FUNCTION_BLOCK)")
+                _reject(item, "program item (only TYPE, FUNCTION and FUNCTION_BLOCK)")
             if kind == "FUNCTION_BLOCK" and (item.extends or item.implements or item.access):
                 _reject(item, "function block modifiers")
             if kind == "FUNCTION" and item.access is not None:
                 _reject(item, "function modifiers")
             pou = Pou(self, item, kind)
+            if pou.name.lower() in self.pous or pou.name.upper() in self.types:
+                raise STError(f"{pou.name} declared twice")
             self.pous[pou.name.lower()] = pou
         for pou in self.pous.values():
             pou.compile()
+
+    def _type(self, item):
+        """A ``TYPE name : ARRAY[..] OF LREAL; END_TYPE`` (no other data types)."""
+        decl = item.declaration
+        if item.access is not None or not isinstance(decl, tf.ArrayTypeDeclaration):
+            _reject(decl if decl is not None else item, "data type (only named ARRAY OF LREAL)")
+        name = str(decl.name).upper()
+        if name in self.types or name in DEFAULTS:
+            raise STError(f"type {decl.name} declared twice")
+        self.types[name] = _array_dims(decl.init)
 
     def instance(self, name: str) -> Instance:
         pou = self.pous.get(name.lower())

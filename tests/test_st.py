@@ -3,6 +3,9 @@ the C target's; the PLCopen XML carries the same POUs and bodies."""
 from __future__ import annotations
 
 import json
+import math
+import random
+import struct
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -97,13 +100,28 @@ def _body(text: str, node) -> str:
     return text[node.body.meta.start_pos:node.body.meta.end_pos].strip()
 
 
+def _dims(spec) -> list:
+    return [(int(str(r.start)), int(str(r.stop))) for r in spec.subranges]
+
+
 def test_plcopen_xml_carries_the_same_pous(generated):
     folder, text, tree = generated[SOFTWARE_SCENARIOS[0].name]
     root = ET.parse(folder / f"{MODEL_IDENTIFIER}.xml").getroot()
     assert root.tag == f"{TC6}project"
+    # the named array types: TC6 dataTypes in the XML, TYPE ... END_TYPE in the .st
+    types = [i.declaration for i in tree.items if isinstance(i, sti.tf.DataTypeDeclaration)]
+    xml_types = root.findall(f"{TC6}types/{TC6}dataTypes/{TC6}dataType")
+    assert [t.get("name") for t in xml_types] == [str(t.name) for t in types] \
+        == ["EOM_VEC3", "EOM_MAT33"]
+    for t, x in zip(types, xml_types):
+        array = x.find(f"{TC6}baseType/{TC6}array")
+        assert [(int(d.get("lower")), int(d.get("upper"))) for d in array.findall(
+            f"{TC6}dimension")] == _dims(t.init.spec)
+        assert array.find(f"{TC6}baseType/{TC6}LREAL") is not None
     pous = {p.get("name"): p for p in root.iter(f"{TC6}pou")}
-    assert list(pous) == [str(item.name) for item in tree.items]
-    for item in tree.items:
+    items = [i for i in tree.items if not isinstance(i, sti.tf.DataTypeDeclaration)]
+    assert list(pous) == [str(item.name) for item in items]
+    for item in items:
         pou = pous[str(item.name)]
         kind = "functionBlock" if isinstance(item, sti.tf.FunctionBlock) else "function"
         assert pou.get("pouType") == kind
@@ -113,14 +131,111 @@ def test_plcopen_xml_carries_the_same_pous(generated):
         for block in item.declarations:
             section = str(block).split()[0]
             names = [str(v.variable.name) for d in block.items for v in d.variables]
-            xml_names = [v.get("name") for v in interface.find(f"{TC6}{SECTIONS[section]}")]
-            assert xml_names == names, (item.name, section)
+            xml_vars = list(interface.find(f"{TC6}{SECTIONS[section]}"))
+            assert [v.get("name") for v in xml_vars] == names, (item.name, section)
+            # a variable of a named type refers to it (<derived name=...>) in the XML
+            declared = [d.init.spec.type for d in block.items for v in d.variables]
+            for v, t in zip(xml_vars, declared):
+                derived = v.find(f"{TC6}type/{TC6}derived")
+                named = str(t).upper() if str(t).upper().startswith("EOM_") else None
+                assert (derived.get("name") if derived is not None else None) == named
+
+
+def test_ports_have_named_types_and_x_next_is_a_var(generated):
+    _, _, tree = generated[SOFTWARE_SCENARIOS[0].name]
+    block = tree.items[-1]
+    sections = {str(b).split()[0]: b for b in block.declarations}
+    for section in ("VAR_INPUT", "VAR_OUTPUT"):
+        for d in sections[section].items:
+            assert isinstance(d, sti.tf.VariableOneInitDeclaration), (section, d)
+    assert [str(d.init.spec.type) for d in sections["VAR_INPUT"].items
+            if str(d.init.spec.type).startswith("EOM_")] == ["EOM_VEC3", "EOM_VEC3"]
+    assert "x_next" in str(sections["VAR"])
+    assert "ARRAY" not in str(sections["VAR_TEMP"])
 
 
 def test_literals_follow_iec_real_literal_syntax():
     p = st.STPrinter.__new__(st.STPrinter)
-    assert [p.literal(v) for v in (1e-05, 1e16, 2.5, -3.0, 6.02e23, 1.5e-300)] == [
-        "1.0E-05", "1.0E+16", "2.5", "-3.0", "6.02E+23", "1.5E-300"]
+    assert [p.literal(v) for v in (1e-05, 1e16, 2.5, -3.0, 6.02e23, 0.0, -0.0)] == [
+        "1.0E-05", "1.0E+16", "2.5", "-3.0", "6.02E+23", "0.0", "-0.0"]
+
+
+def _factors_value(text: str) -> float:
+    """A printed literal or literal product evaluated as the PLC does: every factor read as a
+    double (and in the single-precision range), multiplied left to right in binary64."""
+    factors = text.split(" * ")
+    for f in factors:
+        x = abs(sti.Fraction(f))
+        assert x == 0 or sti.SINGLE_RANGE[0] <= x <= sti.SINGLE_RANGE[1], (text, f)
+    value = float(factors[0])
+    for f in factors[1:]:
+        value *= float(f)
+    return value
+
+
+def _random_doubles(n: int, seed: int = 21) -> list:
+    """Doubles with uniformly random exponent fields (subnormals and zeros included),
+    mantissas and signs: the whole binary64 range, not clustered around 1."""
+    rng = random.Random(seed)
+    out = []
+    for _ in range(n):
+        bits = (rng.getrandbits(1) << 63) | (rng.randrange(2047) << 52) | rng.getrandbits(52)
+        out.append(struct.unpack("<d", struct.pack("<Q", bits))[0])
+    return out
+
+
+EDGE_DOUBLES = [2.0 ** 512, 2.0 ** -512, 1.3407807929942597e154, 7.458340731200207e-155,
+                1e300, -1e300, 1e-300, 5e-324, -5e-324, 2.0 ** -1074 * 3, 2.2250738585072014e-308,
+                2.225073858507201e-308, 1.7976931348623157e308, -1.7976931348623157e308,
+                float.fromhex("0x1.fffffep+127"), float.fromhex("0x1.fffffe00000001p+127"),
+                2.0 ** 128, 2.0 ** -126, float.fromhex("0x1.0000000000001p-126"), 2.0 ** -127,
+                1.1754943508222875e-38, 3.4028234663852886e38, 3.4e38, 3.5e38, 1.17e-38]
+
+
+def _bare_printer():
+    """An STPrinter for expressions alone (no module)."""
+    p = st.STPrinter.__new__(st.STPrinter)
+    p.scope, p._arrays = st.Scope(()), {}
+    return p
+
+
+def test_literal_products_are_exact_over_the_whole_range():
+    """Every double prints as in-range literals whose left-to-right product is that double
+    (sign of zero included); in-range doubles stay one literal."""
+    p = _bare_printer()
+    singles = 0
+    for v in EDGE_DOUBLES + _random_doubles(20000):
+        text = p.literal(v)
+        got = _factors_value(text)
+        assert got == v and math.copysign(1.0, got) == math.copysign(1.0, v), (v, text)
+        single = " * " not in text
+        singles += single
+        if v == 0 or 2.0 ** -125 <= abs(v) <= 2.0 ** 127:
+            assert single, (v, text)
+        if 0 < abs(v) < 2.0 ** -126 or abs(v) > st.FLT_MAX:
+            assert not single, (v, text)
+        assert len(text.split(" * ")) <= 9
+    assert 0 < singles < 20000
+    assert p.literal(2.0 ** 512) == " * ".join(["4096.0"] + ["4.253529586511731E+37"] * 4)
+
+
+def test_literal_products_run_exact_in_the_interpreter():
+    """The same through blark and the interpreter: each value as a parenthesised operand."""
+    p = _bare_printer()
+    values = EDGE_DOUBLES + _random_doubles(15, seed=5)
+    branches = "".join(f"{'IF' if k == 0 else 'ELSIF'} a = {k + 1}.0 THEN F1 := 1.0 * "
+                       f"({p.literal(v)});\n" for k, v in enumerate(values))
+    f = sti.Program(FUNCTION.format(branches + "END_IF;")).pous["f1"]
+    for k, v in enumerate(values):
+        assert f.call([float(k + 1)]) == v, (v, p.literal(v))
+
+
+def test_literal_product_is_parenthesised_as_an_operand():
+    from generators import ir
+    p = _bare_printer()
+    big = ir.Const(2.0 ** 512)
+    assert p.expr(ir.BinOp("/", ir.Var("a"), big)) == f"a / ({p.literal(2.0 ** 512)})"
+    assert p.expr(ir.Neg(big)).startswith("-(4096.0 * ")
 
 
 def test_harness_is_refused_with_a_reason(tmp_path):
@@ -140,6 +255,10 @@ FUNCTION = "FUNCTION F1 : LREAL\nVAR_INPUT\n    a : LREAL;\nEND_VAR\n{}\nEND_FUN
     ("F1 := SEL(TRUE, a, a);", "SEL"),
     ("F1 := a MOD a;", "MOD"),
     ("F1 := LREAL#1.0;", "literal"),
+    ("F1 := 1.3407807929942597E+154;", "single-precision range"),
+    ("F1 := 7.458340731200207E-155;", "single-precision range"),
+    ("F1 := 3.5E+38;", "single-precision range"),
+    ("F1 := 1.17E-38;", "single-precision range"),
 ])
 def test_interpreter_rejects_what_the_printer_never_emits(body, message):
     with pytest.raises(sti.STError, match=message):
@@ -157,3 +276,49 @@ def test_interpreter_arithmetic_is_ieee():
     assert loop.pous["f1"].call([3.0]) == 0.1 + 0.1 + 0.1
     with pytest.raises(sti.STError, match="whole numbers"):
         loop.pous["f1"].call([2.5])
+
+
+# matiec's refusals the interpreter shares
+BLOCK = """TYPE EOM_VEC3 : ARRAY[1..3] OF LREAL; END_TYPE
+
+FUNCTION_BLOCK B1
+VAR_INPUT
+    {inputs}
+END_VAR
+VAR_OUTPUT
+    y : LREAL;
+END_VAR
+VAR_TEMP
+    {temps}
+END_VAR
+y := u[1] + u[3];
+END_FUNCTION_BLOCK
+"""
+
+
+def test_interpreter_accepts_named_array_types():
+    block = sti.Program(BLOCK.format(inputs="u : EOM_VEC3;", temps="t : LREAL;")).instance("B1")
+    block(u=[1.0, 2.0, 3.0])
+    assert block["y"] == 4.0
+
+
+def test_interpreter_rejects_an_array_in_function_block_var_temp():
+    for temps in ("t : ARRAY[0..2] OF LREAL;", "t : EOM_VEC3;"):
+        with pytest.raises(sti.STError, match="VAR_TEMP"):
+            sti.Program(BLOCK.format(inputs="u : EOM_VEC3;", temps=temps))
+
+
+def test_interpreter_rejects_anonymous_array_types_on_block_ports():
+    with pytest.raises(sti.STError, match="anonymous ARRAY type on input u"):
+        sti.Program(BLOCK.format(inputs="u : ARRAY[1..3] OF LREAL;", temps="t : LREAL;"))
+    with pytest.raises(sti.STError, match="anonymous ARRAY type on output z"):
+        sti.Program(BLOCK.format(inputs="u : EOM_VEC3;", temps="t : LREAL;").replace(
+            "y : LREAL;", "y : LREAL;\n    z : ARRAY[1..3] OF LREAL;"))
+
+
+def test_interpreter_rejects_other_data_types():
+    with pytest.raises(sti.STError, match="data type"):
+        sti.Program("TYPE E : (A, B); END_TYPE\n" + FUNCTION.format("F1 := a;"))
+    with pytest.raises(sti.STError, match="declared twice"):
+        sti.Program("TYPE V : ARRAY[1..3] OF LREAL; END_TYPE\n"
+                    "TYPE V : ARRAY[1..2] OF LREAL; END_TYPE\n" + FUNCTION.format("F1 := a;"))

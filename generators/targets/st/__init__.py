@@ -5,10 +5,21 @@ Only standard ST is printed (no vendor extensions): LREAL everywhere, DINT loop 
 SQRT and ABS from the standard function set, our own sin/cos/atan2/asin/min/max as FUNCTIONs.
 ST has no conditional expression, so every Select becomes an IF statement (only the chosen
 branch is evaluated, as in C); a loop becomes FOR over a DINT counter.
+
+What matiec (iec2c, the compiler of Beremiz and OpenPLC) accepts shapes the spelling:
+
+- every real literal lies in the single-precision range (matiec reads literals with strtof):
+  a double outside it is printed as an exact product of in-range literals (``literal``);
+- the block's array ports have named types (``TYPE EOM_VEC3 : ARRAY[1..3] OF LREAL;
+  END_TYPE``): matiec matches array types by name, so a caller's variable of the named type
+  passes without iec2c's ``-l`` flag;
+- no ARRAY in a FUNCTION_BLOCK's VAR_TEMP (matiec emits invalid C for it): ``x_next`` is a VAR.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from fractions import Fraction
 from pathlib import Path
 
 from generators import ir
@@ -34,21 +45,108 @@ method interface property this super null
 """.split())
 
 
+# The single-precision range that matiec's strtof reading of a real literal accepts.
+FLT_MAX = float.fromhex("0x1.fffffep+127")
+FLT_MIN = 2.0 ** -126
+SCALE = 125  # a product's power-of-two factors are 2**125 or 2**-125 (both in range)
+
+
+def _array_text(dims: tuple, base: str) -> str:
+    ranges = ", ".join(f"{lo}..{hi}" for lo, hi in dims)
+    return f"ARRAY[{ranges}] OF {base}"
+
+
 @dataclass
 class Declaration:
-    """One variable of a POU: name, elementary type, array dimensions, initial value, comment."""
+    """One variable of a POU: name, elementary type, array dimensions, initial value, comment;
+    ``named``: the TYPE an array variable is declared with (empty: ARRAY[..] OF written out)."""
     name: str
     type: str
     dims: tuple = ()          # ((lower, upper), ...)
     init: str = ""
     doc: str = ""
+    named: str = ""
 
     @property
     def type_text(self) -> str:
-        if not self.dims:
-            return self.type
-        ranges = ", ".join(f"{lo}..{hi}" for lo, hi in self.dims)
-        return f"ARRAY[{ranges}] OF {self.type}"
+        if self.named:
+            return self.named
+        return _array_text(self.dims, self.type) if self.dims else self.type
+
+
+@dataclass
+class ArrayType:
+    """A named array type: ``TYPE name : ARRAY[dims] OF base; END_TYPE``."""
+    name: str
+    dims: tuple
+    base: str = "LREAL"
+    doc: str = ""
+
+    @property
+    def type_text(self) -> str:
+        return _array_text(self.dims, self.base)
+
+
+def array_type(shape: tuple) -> ArrayType:
+    """The named type of a port's shape: EOM_VEC3, EOM_MAT33 (EOM_MAT12X3 past one digit)."""
+    dims = tuple((1, n) for n in shape)
+    if len(shape) == 1:
+        return ArrayType(f"EOM_VEC{shape[0]}", dims, doc=f"a {shape[0]}-vector")
+    if len(shape) == 2:
+        rows, cols = shape
+        name = f"EOM_MAT{rows}{cols}" if rows < 10 and cols < 10 else f"EOM_MAT{rows}X{cols}"
+        return ArrayType(name, dims, doc=f"a {rows} x {cols} matrix, [row, column]")
+    raise ValueError(f"no ST array type for a port of shape {shape}")
+
+
+def port_types(ports) -> list:
+    """The named array types the ports use, each once, in order of first use."""
+    out: dict = {}
+    for v in ports:
+        if v.shape:
+            t = array_type(tuple(v.shape))
+            out.setdefault(t.name, t)
+    return list(out.values())
+
+
+def single_literal(v: float) -> str:
+    """IEC real_literal of a double: digits on both sides of the point, exponent after it."""
+    mantissa, _, exponent = ir.literal(v).partition("e")
+    if "." not in mantissa:
+        mantissa += ".0"
+    return mantissa + (f"E{exponent}" if exponent else "")
+
+
+def in_single_range(text: str) -> bool:
+    """Whether a real literal's exact decimal value is 0 or within [FLT_MIN, FLT_MAX], so
+    strtof reads it without overflow or underflow."""
+    x = abs(Fraction(text))
+    return x == 0 or Fraction(FLT_MIN) <= x <= Fraction(FLT_MAX)
+
+
+def literal_factors(v: float) -> list:
+    """In-range literals whose product, evaluated left to right in binary64, is exactly v.
+
+    One literal when v's is in range. Otherwise v = m * 2**(+-125 n) with m = v scaled by
+    2**(-+125 n) (exact: m is normal) and n the fewest factors that bring m's literal into
+    range; m comes first, so the partial products run monotonically from m towards v and each
+    is m times a power of two lying between m and v in magnitude: a double no less exact than
+    v itself (for a subnormal v too), so every multiplication is exact."""
+    text = single_literal(v)
+    if in_single_range(text):
+        return [text]
+    step = SCALE if abs(v) > 1.0 else -SCALE
+    factor = single_literal(2.0 ** step)
+    n = 1
+    while not in_single_range(single_literal(math.ldexp(v, -step * n))):
+        n += 1
+    factors = [single_literal(math.ldexp(v, -step * n))] + [factor] * n
+    product = float(factors[0])
+    for f in factors[1:]:
+        product *= float(f)
+    if product != v or math.copysign(1.0, product) != math.copysign(1.0, v):
+        raise ValueError(f"internal: the literal product {factors} is not {v!r}")
+    return factors
 
 
 @dataclass
@@ -112,7 +210,9 @@ def _port_elements(ports) -> list:
 
 
 def _port_declarations(ports) -> list:
-    return [Declaration(v.name, "LREAL", tuple((1, n) for n in v.shape), doc=v.description)
+    """A block's ports; array ports have the named types of ``port_types``."""
+    return [Declaration(v.name, "LREAL", tuple((1, n) for n in v.shape), doc=v.description,
+                        named=array_type(tuple(v.shape)).name if v.shape else "")
             for v in ports]
 
 
@@ -147,11 +247,9 @@ class STPrinter(Printer):
 
     # ------------------------------------------------------------ expressions
     def literal(self, v: float) -> str:
-        """IEC real_literal: digits on both sides of the point, exponent after it."""
-        mantissa, _, exponent = ir.literal(v).partition("e")
-        if "." not in mantissa:
-            mantissa += ".0"
-        return mantissa + (f"E{exponent}" if exponent else "")
+        """An IEC real_literal in the single-precision range, or the exact product of such
+        literals (``literal_factors``) where v's own literal is outside it."""
+        return " * ".join(literal_factors(v))
 
     def logic(self, op: str, args: list) -> str:
         if op == "not":  # NOT binds tighter than a comparison in ST
@@ -162,9 +260,10 @@ class STPrinter(Printer):
     def print_Neg(self, e):
         return super().print_Neg(e)[0], 0
 
+    # ... and so is a literal product (its factors must be multiplied first, left to right)
     def print_Const(self, e):
         text, prec = super().print_Const(e)
-        return text, 0 if text.startswith("-") else prec
+        return text, 0 if text.startswith("-") or " * " in text else prec
 
     # ------------------------------------------------------------ statements
     def assign(self, target: str, value: str) -> str:
@@ -207,8 +306,10 @@ class STPrinter(Printer):
         return out
 
     def pou_names(self) -> list:
+        face = self.module.interface
         return ([self.natives["min"], self.natives["max"], self.block_name]
-                + [self.function_name(f.name) for f in self.module.functions])
+                + [self.function_name(f.name) for f in self.module.functions]
+                + [t.name for t in port_types(face.inputs + face.outputs)])
 
     def function(self, f: ir.Function) -> Pou:
         name = self.function_name(f.name)
@@ -227,11 +328,16 @@ class STPrinter(Printer):
                   *_port_declarations(face.inputs),
                   Declaration(SAMPLE_LENGTH, "LREAL",
                               doc="Sample length in s (the configured sample_time when > 0)")]
+        # x_next is a VAR, not a VAR_TEMP (matiec emits invalid C for an ARRAY in VAR_TEMP):
+        # every element is written before it is read in each call, so keeping it between
+        # calls changes nothing
         state = [Declaration("x", "LREAL", ((0, len(states) - 1),),
                              doc="State: " + " ".join(states)),
-                 Declaration("initialized", "BOOL", init="FALSE")]
+                 Declaration("initialized", "BOOL", init="FALSE"),
+                 Declaration("x_next", "LREAL", ((0, len(states) - 1),),
+                             doc="The state after this sample (written in full before read)")]
         interface = inputs + _port_declarations(face.outputs) + state
-        self.start_pou(self.pou_names() + [d.name for d in interface] + ["x_next"])
+        self.start_pou(self.pou_names() + [d.name for d in interface])
         lines = ["IF RESET OR NOT initialized THEN"]
         lines += self.lines(init.body, init.arrays, 1)
         lines += ["    initialized := TRUE;", "END_IF;"]
@@ -239,8 +345,7 @@ class STPrinter(Printer):
         lines += self.lines(update.body, update.arrays, 0)
         lines += [f"x[{i}] := x_next[{i}];" for i in range(len(states))]
         names = list(dict.fromkeys(outputs.locals + update.locals))
-        temps = [Declaration("x_next", "LREAL", ((0, len(states) - 1),),
-                             doc="The state after this sample")] + self.locals(names)
+        temps = self.locals(names)
         doc = (f"{face.title}. Call once per sample: the outputs "
                "are those at the start of the sample (from the state and these inputs), then the "
                "state advances by one sample of length T with the inputs held.")
@@ -268,7 +373,9 @@ def render(module) -> dict:
     env = environment(TEMPLATES)
     env.filters["comment"] = comment
     name = module.interface.identifier
-    ctx = dict(pous=pous, header=header_lines(module, TARGET), project=name)
+    face = module.interface
+    ctx = dict(pous=pous, types=port_types(face.inputs + face.outputs),
+               header=header_lines(module, TARGET), project=name)
     return {f"{name}.st": env.get_template("pous.st.jinja").render(**ctx),
             f"{name}.xml": env.get_template("pous.xml.jinja").render(**ctx)}
 
