@@ -4,6 +4,8 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
+import sys
 from functools import lru_cache
 from pathlib import Path
 
@@ -14,7 +16,29 @@ from generators.pipeline import build_module
 ROOT = Path(__file__).resolve().parent.parent
 # the HDL targets need a small planet (docs/hdl.md), so they are asked for by name
 ALL_MEANS = "every software and PLC target (" + ", ".join(targets.of_kind("software", "plc")) + ")"
-BUILD = ROOT / "build"
+
+
+def build_folder() -> Path:
+    """Where generated code, builds and caches go, never into an installed package: the
+    environment variable EOM6DOF_BUILD if set; else build/ of the checkout when running from
+    one (a source tree: pyproject.toml beside the packages); else the platform's cache folder
+    (Linux $XDG_CACHE_HOME/eom6dof or ~/.cache/eom6dof, Windows %LOCALAPPDATA%\\eom6dof,
+    macOS ~/Library/Caches/eom6dof)."""
+    chosen = os.environ.get("EOM6DOF_BUILD")
+    if chosen:
+        return Path(chosen).expanduser().resolve()
+    if (ROOT / "pyproject.toml").is_file() and (ROOT / "generators").is_dir():
+        return ROOT / "build"
+    if sys.platform == "win32":
+        base = os.environ.get("LOCALAPPDATA") or str(Path.home() / "AppData" / "Local")
+    elif sys.platform == "darwin":
+        base = str(Path.home() / "Library" / "Caches")
+    else:
+        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base).expanduser() / "eom6dof"
+
+
+BUILD = build_folder()
 
 
 def generate(target: str, module, out: Path | None = None) -> Path:
