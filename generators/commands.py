@@ -1,13 +1,20 @@
 """The command line shared by build.py and the eom6dof console script.
 
 Each command is a module with add_arguments(parser) and main(args) -> exit code. Exit codes:
-0 success, 1 a failed run, 2 bad input (one line on stderr naming what is wrong).
+0 success, 1 a failed run, 2 bad input (one line on stderr naming what is wrong); 141 (128 +
+SIGPIPE, as a shell tool killed by it) when whoever reads stdout stops early (`eom6dof info |
+head -1`), quietly, without a traceback.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import re
 import sys
+from pathlib import Path
+
+BROKEN_PIPE = 141
 
 # command -> (module, help)
 BUILD_COMMANDS = {
@@ -19,8 +26,35 @@ BUILD_COMMANDS = {
 }
 
 
+def version() -> str:
+    """The installed package's version; in a checkout that is not installed, pyproject.toml's."""
+    from importlib import metadata
+    try:
+        return metadata.version("eom6dof")
+    except metadata.PackageNotFoundError:
+        pyproject = Path(__file__).resolve().parent.parent / "pyproject.toml"
+        found = re.search(r'^version\s*=\s*"([^"]+)"', pyproject.read_text(), re.MULTILINE)
+        return found.group(1) if found else "unknown"
+
+
 def run(prog: str, description: str, commands: dict, argv, default=None) -> int:
+    try:
+        code = _run(prog, description, commands, argv, default)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return code
+    except BrokenPipeError:
+        # stdout's reader has gone: point stdout at devnull so the interpreter's own flush at
+        # exit cannot raise again, and leave like a tool that SIGPIPE ended
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError, AttributeError):  # a stdout that is not a file
+            pass
+        return BROKEN_PIPE
+
+
+def _run(prog: str, description: str, commands: dict, argv, default=None) -> int:
     parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     parser.add_argument("--quiet", action="store_true", help="print nothing but errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     modules = {}
