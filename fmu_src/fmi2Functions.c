@@ -2,8 +2,8 @@
  * FMI 2.0 Co-Simulation glue over the generated core (eom_core.h, runtime parameter record).
  *
  * Hand-written: the state machine, get/set by value reference, parameter checks with logged
- * reasons, the sample timing of MATH.md ("One sample, and when samples happen"), FMU states and
- * their serialization. Everything about the interface (value references, GUID, start values,
+ * reasons, the sample timing of docs/model.md ("One sample", "When samples happen"), FMU states
+ * and their serialization. Everything about the interface (value references, GUID, start values,
  * record indices, log categories) comes from the generated eom_fmu_config.h; the FMI headers come
  * from the importer. One instance struct, no globals, no mutable static data; every allocation
  * goes through the importer's allocateMemory/freeMemory callbacks.

@@ -1,4 +1,4 @@
-"""An independent reference of MATH.md: numpy matrices and libm, written apart from the IR model.
+"""An independent reference of docs/model.md: numpy matrices and libm, apart from the IR model.
 
 It shares nothing with generators/ but the variable names of the configuration. It gives the
 same RK4 scheme (for comparisons at the 1e-12 level) and the continuous ODE (for scipy's
@@ -106,7 +106,7 @@ class Body:
             beta = math.atan2((1 - self.f) * math.sin(mu), math.cos(mu))
         r = math.hypot(D, Z)
         sm, cm = (Z / r, D / r) if r > 0 else (math.sin(mu), math.cos(mu))
-        cm = cm if cm != 0 else math.cos(math.pi / 2)  # on the axis, as MATH.md says
+        cm = cm if cm != 0 else math.cos(math.pi / 2)  # on the axis, as docs/model.md says
         N, _ = self.radii(mu, sm)
         h = s * cm + (z + self.e2 * N * sm) * sm - N
         if abs(mu) > math.pi / 2:

@@ -1,4 +1,4 @@
-"""The invariants of MATH.md and the agreement with the independent reference.
+"""The invariants of docs/model.md and the agreement with the independent reference.
 
 The C target runs in-process (pyfmi_wrap.core: the generated C code, compiled); the Python target
 runs the same checks over a shorter horizon (it is bit-identical to C: test_equivalence).

@@ -1,4 +1,4 @@
-"""The block's equations (MATH.md), written once against the IR builder.
+"""The block's equations (described in docs/model.md), written once against the IR builder.
 
 Every function here takes a Builder ``b`` and scalars that are IR nodes (or floats), and
 returns scalars; evaluation order is exactly the order written. The kernels at the bottom

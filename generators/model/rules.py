@@ -1,4 +1,4 @@
-"""The parameter rules of MATH.md, written once as predicates over parameters.
+"""The parameter rules (docs/model.md), written once as predicates over parameters.
 
 Each rule is a predicate that builds IR (printed into the FMU glue's check) or, given floats,
 evaluates directly (the generator's and the Python API's check). A rule names the parameter,
