@@ -64,7 +64,11 @@ def installed(tmp_path_factory):
     shutil.copytree(ROOT, source, ignore=NOT_SOURCES)  # keeps the checkout free of build/lib
     env = {k: v for k, v in os.environ.items()
            if k not in ("PYTHONPATH", "EOM6DOF_BUILD", "VIRTUAL_ENV", "PYTHONHOME")}
-    env.update(XDG_CACHE_HOME=str(base / "cache"), PIP_DISABLE_PIP_VERSION_CHECK="1")
+    # the user's own pip cache (XDG_CACHE_HOME, changed below, would move it): a rerun is fast
+    pip_cache = env.get("PIP_CACHE_DIR") or str(
+        Path(env.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "pip")
+    env.update(XDG_CACHE_HOME=str(base / "cache"), PIP_CACHE_DIR=pip_cache,
+               PIP_DISABLE_PIP_VERSION_CHECK="1")
     wheels = base / "wheels"
     _run([sys.executable, "-m", "pip", "wheel", source, "--no-deps", "-q", "-w", wheels],
          base, env)
