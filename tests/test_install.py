@@ -146,3 +146,23 @@ def test_a_closed_stdout_ends_quietly(installed):
     assert proc.wait(timeout=120) in (0, 141)
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
 
+
+
+def test_the_build_folder_is_chosen_in_order(monkeypatch, tmp_path):
+    from generators import generate as g
+    monkeypatch.delenv("EOM6DOF_BUILD", raising=False)
+    assert g.build_folder() == ROOT / "build"  # a checkout
+    monkeypatch.setenv("EOM6DOF_BUILD", str(tmp_path / "mine"))
+    assert g.build_folder() == (tmp_path / "mine").resolve()
+    monkeypatch.delenv("EOM6DOF_BUILD")
+    monkeypatch.setattr(g, "ROOT", tmp_path / "site-packages")  # installed: no pyproject.toml
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert g.build_folder() == tmp_path / "xdg" / "eom6dof"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert g.build_folder() == Path.home() / ".cache" / "eom6dof"
+    monkeypatch.setattr(sys, "platform", "darwin")
+    assert g.build_folder() == Path.home() / "Library" / "Caches" / "eom6dof"
+    monkeypatch.setattr(sys, "platform", "win32")
+    monkeypatch.setenv("LOCALAPPDATA", str(tmp_path / "local"))
+    assert g.build_folder() == tmp_path / "local" / "eom6dof"
