@@ -93,6 +93,7 @@ class Block:
         else:
             raise ValueError(f"backend must be 'fmu' or 'core', not {backend!r}")
         self.backend = backend
+        self._grid = None  # (t0, h, k): the time is t0 + k·h while steps of h follow
 
     # -- the three operations
     @property
@@ -119,7 +120,16 @@ class Block:
         h = float(h)
         if not (h > 0 and np.isfinite(h)):
             raise ValueError(f"step size must be finite and > 0, got {h}")
-        self._impl.do_step(h, self._impl.time if t is None else float(t))
+        if t is not None:
+            t0, k = float(t), 0
+        elif self._grid is not None and self._grid[1] == h:
+            t0, _, k = self._grid
+        else:
+            t0, k = self._impl.time, 0
+        now = t0 + k * h  # a step counter per step size: no running sum of h
+        self._impl.do_step(h, now)
+        self._grid = (t0, h, k + 1)
+        self._impl.time = t0 + (k + 1) * h  # the state's time, kept by get_state
 
     def step(self, F=None, M=None, m_dot=None, h: float | None = None) -> Outputs:
         """Set the inputs, advance h (default: the block's step), return the new outputs."""
@@ -129,6 +139,7 @@ class Block:
     def reset(self):
         self._impl.reset()
         self.u = np.zeros(N_INPUTS)
+        self._grid = None
 
     # -- state
     def get_state(self) -> bytes:
@@ -137,6 +148,7 @@ class Block:
 
     def set_state(self, blob: bytes):
         self._impl.set_state(bytes(blob))
+        self._grid = None  # the counter restarts from the restored time
 
     def close(self):
         if self._impl is not None:
