@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import inspect
 import json
 from pathlib import Path
 
@@ -73,3 +74,17 @@ Config = dataclasses.make_dataclass(
                           "(ConfigError names a broken rule). Fields: "
                           + ", ".join(p.name for p in PARAMETERS) + "."})
 Config.__module__ = __name__
+_dataclass_init = Config.__init__
+
+
+def _init(self, *args, **values):
+    """The dataclass's __init__, an unknown name refused as the dict path refuses it
+    (ConfigError with the nearest parameter), not as a TypeError."""
+    unknown = sorted(set(values) - {f.name for f in dataclasses.fields(Config)}, key=str)
+    if unknown:
+        raise configs._unknown(unknown)
+    _dataclass_init(self, *args, **values)
+
+
+_init.__signature__ = inspect.signature(_dataclass_init)
+Config.__init__ = _init

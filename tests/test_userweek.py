@@ -34,3 +34,20 @@ def test_block_time_is_start_plus_k_h(backend):
         for _ in range(10):
             body.step(h=0.1)
         assert body.time == 1.0
+
+
+def test_a_misspelt_parameter_suggests_the_nearest_name(tmp_path):
+    from pyfmi_wrap import Config
+    with pytest.raises(ConfigError, match=r"'inital_mass' is not a parameter \(did you mean "
+                                          r"initial_mass\?\)"):
+        Config(inital_mass=1)
+    with pytest.raises(ConfigError, match=r"did you mean initial_mass\?"):
+        complete({"inital_mass": 1})
+    with pytest.raises(ConfigError, match=r"did you mean substeps\?"):
+        Config().replace(substep=3)
+    (tmp_path / "c.json").write_text('{"initial_locaton": [1, 2, 3]}')
+    with pytest.raises(ConfigError, match=r"did you mean initial_location\?"):
+        Config.from_json(tmp_path / "c.json")
+    with pytest.raises(ConfigError) as e:
+        complete({"wing_span": 1})
+    assert "did you mean" not in str(e.value)  # nothing near: no guess

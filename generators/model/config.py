@@ -143,8 +143,19 @@ def _broken_message(r, flat: dict, config: dict) -> str:
     return text
 
 
+def did_you_mean(name, candidates) -> str:
+    """" (did you mean X?)" for the nearest candidate to a misspelt name, or ""."""
+    import difflib
+    if not isinstance(name, str):
+        return ""
+    near = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
+    return f" (did you mean {near[0]}?)" if near else ""
+
+
 def _unknown(names: list) -> ConfigError:
-    listed = "; ".join(f"{shown(n)} is not a parameter" for n in names[:3])
+    known = [p.name for p in PARAMETERS]
+    listed = "; ".join(f"{shown(n)} is not a parameter{did_you_mean(n, known)}"
+                       for n in names[:3])
     more = f" (and {len(names) - 3} more)" if len(names) > 3 else ""
     return ConfigError(f"{listed}{more} (parameters: {', '.join(p.name for p in PARAMETERS)})")
 
