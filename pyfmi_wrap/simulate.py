@@ -10,8 +10,10 @@ import time as clock
 
 import numpy as np
 
-from generators.model.config import shown
-from generators.model.variables import INPUT_SCALARS, OUTPUT_SCALARS
+from generators.model import config as configs
+from generators.model.config import ConfigError, did_you_mean, shown
+from generators.model.variables import (BY_NAME, INPUT_SCALARS, OUTPUT_SCALARS, OUTPUTS,
+                                        PARAMETERS)
 from pyfmi_wrap.block import Block, as_inputs
 
 RESULT_DTYPE = np.dtype([("time", float)] + [(n, float) for n in OUTPUT_SCALARS])
@@ -28,13 +30,23 @@ def _input_function(inputs):
             return as_inputs(**u) if isinstance(u, dict) else as_inputs(u=u)
         return closed_loop
     if isinstance(inputs, dict):
+        unknown = [k for k in inputs if k not in ("F", "M", "m_dot", "u")]
+        if unknown:
+            raise ValueError(f"constant inputs are given as F, M, m_dot (or u): "
+                             f"{', '.join(map(shown, unknown))} is not one")
         u = as_inputs(**inputs)
         return lambda t, y: u
     table = np.asarray(inputs)
     if table.dtype.names:
-        missing = [n for n in ("time", *INPUT_SCALARS) if n not in table.dtype.names]
+        columns = ("time", *INPUT_SCALARS)
+        missing = [n for n in columns if n not in table.dtype.names]
         if missing:
             raise ValueError(f"input table lacks the columns {', '.join(missing)}")
+        unknown = [n for n in table.dtype.names if n not in columns]
+        if unknown:
+            raise ValueError("input table has columns that are not inputs: "
+                             + ", ".join(f"{shown(n)}{did_you_mean(n, columns)}"
+                                         for n in unknown))
         table = np.column_stack([table[n] for n in ("time", *INPUT_SCALARS)])
     table = np.asarray(table, dtype=float)
     if table.ndim == 1:
@@ -73,22 +85,125 @@ def time_grid(start_time: float, stop_time: float, step: float) -> np.ndarray:
     return start_time + step * np.arange(result_rows(start_time, stop_time, step))
 
 
-def simulate(config=None, stop_time: float = 1.0, step: float = 0.01,
+def _parameter_scalars() -> dict:
+    """FMU scalar name of a parameter (initial_location[3], units) -> (parameter, index)."""
+    out = {}
+    for p in PARAMETERS:
+        names = p.scalar_names()
+        for k, n in enumerate(names):
+            out[n] = (p.name, None if len(names) == 1 else k)
+    return out
+
+
+PARAMETER_NAMES = _parameter_scalars()
+
+
+def with_start_values(config, start_values: dict | None) -> dict:
+    """A config (Config, dict or None) with fmpy-style start values merged in: scalar FMU
+    names of parameters (``initial_location[3]``, ``empty_inertia[1,2]``) or whole ones."""
+    values = dict(config.as_dict() if hasattr(config, "as_dict") else config or {})
+    if not start_values:
+        return values
+    if not isinstance(start_values, dict):
+        raise ValueError("start_values is a dict of values by FMU name, "
+                         "e.g. {'initial_location[3]': 1000.0}")
+    known = list(PARAMETER_NAMES) + [p.name for p in PARAMETERS]
+    unknown = [n for n in start_values if n not in known]
+    if unknown:
+        what = ("an input or output, not a parameter" if n in BY_NAME or n in INPUT_SCALARS
+                or n in OUTPUT_SCALARS else "not a parameter" for n in unknown)
+        raise ConfigError("start_values: " + "; ".join(
+            f"{shown(n)} is {w}{did_you_mean(n, known)}" for n, w in zip(unknown, what)))
+    values, _ = configs.complete(values)  # the base checked, vectors as nested lists
+    for name, value in start_values.items():
+        if name not in PARAMETER_NAMES or PARAMETER_NAMES[name][1] is None:
+            values[PARAMETER_NAMES[name][0] if name in PARAMETER_NAMES else name] = value
+    for name, value in start_values.items():
+        if name in PARAMETER_NAMES and PARAMETER_NAMES[name][1] is not None:
+            parameter, k = PARAMETER_NAMES[name]
+            shape = BY_NAME[parameter].shape
+            current = values[parameter]
+            try:  # a whole vector given as well is indexed as given
+                if len(shape) == 1:
+                    current[k] = value
+                else:
+                    current[k // 3][k % 3] = value
+            except (TypeError, IndexError, KeyError):
+                raise ConfigError(f"start_values: {name} and {parameter} = "
+                                  f"{shown(start_values.get(parameter))} disagree in shape"
+                                  ) from None
+    return values
+
+
+def output_columns(output) -> list:
+    """The output columns asked for (scalar FMU names, or a port's name for all its
+    elements), in the order given; unknown names refused naming them."""
+    if output is None:
+        return list(OUTPUT_SCALARS)
+    if isinstance(output, str):
+        output = [output]
+    ports = {v.name: v.scalar_names() for v in OUTPUTS}
+    columns, unknown = [], []
+    for name in output:
+        if name in OUTPUT_SCALARS:
+            columns.append(name)
+        elif name in ports:
+            columns.extend(ports[name])
+        elif name != "time":
+            unknown.append(name)
+    if unknown:
+        raise ValueError("output: " + "; ".join(
+            f"{shown(n)} is not an output{did_you_mean(n, OUTPUT_SCALARS + list(ports))}"
+            for n in unknown))
+    if not columns:
+        raise ValueError("output names no output column")
+    return list(dict.fromkeys(columns))
+
+
+def default_step(config) -> float:
+    """The FMU's DefaultExperiment stepSize: sample_time when > 0, else 0.01."""
+    sample_time = float(config["sample_time"])
+    return sample_time if sample_time > 0 else 0.01
+
+
+def simulate(config=None, stop_time: float = 1.0, step: float | None = None,
              inputs=None, *, backend: str = "fmu", start_time: float = 0.0, progress=None,
-             block: Block | None = None) -> np.ndarray:
+             block: Block | None = None, start_values: dict | None = None, input=None,
+             output=None, output_interval: float | None = None) -> np.ndarray:
     """Outputs at every communication point start_time, +step, ..., stop_time.
 
     The row at t holds the outputs with the inputs chosen for t (a callable sees the outputs
     computed with the previous inputs: the block has direct feedthrough, so a loop closed around
     it is algebraic and is broken by one step's delay in the inputs' argument).
     progress: None shows a bar when the run lasts longer than a second, True always, False never.
+
+    fmpy's words are understood too: start_values (parameter values by scalar FMU name,
+    merged into config and checked), input (= inputs), output (the output columns to keep,
+    time always) and output_interval (= step; default the FMU's DefaultExperiment step:
+    sample_time when > 0, else 0.01).
     """
+    if input is not None:
+        if inputs is not None:
+            raise ValueError("give inputs or input (fmpy's name), not both")
+        inputs = input
+    if output_interval is not None:
+        if step is not None:
+            raise ValueError("give step or output_interval (fmpy's name), not both")
+        step = output_interval
+    columns = output_columns(output)
+    if block is not None and (config is not None or start_values):
+        raise ValueError("a block carries its configuration: give config or block, not both")
+    if block is None:
+        config, _ = configs.complete(with_start_values(config, start_values))
+    if step is None:
+        step = default_step(block.config if block is not None else config)
+    step = float(step)
     grid = time_grid(start_time, stop_time, step)
     get_u = _input_function(inputs)
     own = block is None
     body = Block(config, backend=backend, start_time=start_time, step=step) if own else block
-    result = np.zeros(len(grid), dtype=RESULT_DTYPE)
-    flat = result.view(float).reshape(len(grid), -1)
+    full = np.zeros(len(grid), dtype=RESULT_DTYPE)
+    flat = full.view(float).reshape(len(grid), -1)
     bar, started = None, clock.monotonic()
     try:
         y = body.outputs
@@ -105,6 +220,11 @@ def simulate(config=None, stop_time: float = 1.0, step: float = 0.01,
             bar.close()
         if own:
             body.close()
+    if len(columns) == len(OUTPUT_SCALARS) and columns == list(OUTPUT_SCALARS):
+        return full
+    result = np.zeros(len(grid), dtype=[("time", float)] + [(n, float) for n in columns])
+    for n in result.dtype.names:
+        result[n] = full[n]
     return result
 
 
