@@ -28,7 +28,8 @@ N_INPUTS, N_OUTPUTS, N_STATES = len(INPUT_SCALARS), len(OUTPUT_SCALARS), len(STA
 VR = value_references()
 INPUT_VRS = [VR[n] for n in INPUT_SCALARS]
 OUTPUT_VRS = [VR[n] for n in OUTPUT_SCALARS]
-_INSTANCE_NUMBERS = itertools.count(1)  # each FMU instance of the process has its own name
+_INSTANCE_NUMBERS = itertools.count(1)
+DEGENERATE = "(a degenerate configuration, e.g. a body at the planet's centre)"  # each FMU instance of the process has its own name
 
 
 class Outputs:
@@ -175,8 +176,7 @@ class _CoreBackend:
         from pyfmi_wrap.core import Core
         self.core = Core(config)
         if not np.all(np.isfinite(self.core.state)):
-            raise ValueError("the initial state is not finite (a degenerate configuration, "
-                             "e.g. a body at the planet's centre)")
+            raise ValueError(f"the initial state is not finite {DEGENERATE}")
         self.start_time = self.time = start_time
         self.u = np.zeros(N_INPUTS)
         self.sample_time = float(config["sample_time"])
@@ -260,6 +260,9 @@ class _FmuBackend:
         self.slave.setDebugLogging(True, ["logStatusWarning", "logStatusError"])
         try:
             self._call(self._initialize)
+        except RuntimeError as e:  # the parameters passed the rules: the configuration is
+            self.close()           # degenerate, bad input as on the core backend
+            raise ValueError(f"{e} {DEGENERATE}") from None
         except Exception:
             self.close()
             raise

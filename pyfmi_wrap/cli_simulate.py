@@ -10,7 +10,13 @@ from generators.model import config as configs
 def add_arguments(p: argparse.ArgumentParser):
     p.add_argument("--config", help="JSON file of parameter values by FMU name")
     p.add_argument("--stop-time", type=float, required=True, help="end time (s)")
-    p.add_argument("--step", type=float, required=True, help="communication step (s)")
+    p.add_argument("--output-interval", type=float, metavar="H",
+                   help="communication step (s); default the FMU's DefaultExperiment step "
+                        "(sample_time when > 0, else 0.01)")
+    p.add_argument("--step", type=float, metavar="H", help="an alias of --output-interval")
+    p.add_argument("--output", nargs="+", action="extend", metavar="NAME",
+                   help="the output columns to write (FMU names, e.g. LLA[3], or a port's "
+                        "name: LLA); default all 55")
     p.add_argument("--start-time", type=float, default=0.0)
     p.add_argument("--input", help="CSV with a header: time,F[1],F[2],F[3],M[1],M[2],M[3],m_dot")
     p.add_argument("--out", default="result.csv", help="result CSV (default result.csv)")
@@ -35,7 +41,12 @@ def _plot_folder(folder: str) -> None:
 
 
 def main(args) -> int:
-    from pyfmi_wrap.simulate import read_csv, simulate, to_csv
+    from pyfmi_wrap.simulate import output_columns, read_csv, simulate, to_csv
+    if args.step is not None and args.output_interval is not None:
+        raise ValueError("give --output-interval or --step (its alias), not both")
+    step = args.output_interval if args.output_interval is not None else args.step
+    if args.output:
+        output_columns(args.output)  # unknown names refused before the run
     _result_file(args.out)
     if args.plot:
         _plot_folder(args.plot)
@@ -50,9 +61,10 @@ def main(args) -> int:
             raise ValueError(f"input file {args.input} is not a regular file")
         inputs = read_csv(args.input)
     quiet = getattr(args, "quiet", False)
-    result = simulate(config, args.stop_time, args.step, inputs, backend=args.backend,
-                      start_time=args.start_time, progress=False if quiet else None)
-    to_csv(result, args.out)
+    progress = False if quiet else None
+    result = simulate(config, args.stop_time, step, inputs, backend=args.backend,
+                      start_time=args.start_time, progress=progress, output=args.output)
+    to_csv(result, args.out, progress=progress)
     print(f"{len(result)} rows -> {args.out}")
     if args.plot:
         from pyfmi_wrap.plots import save_plots

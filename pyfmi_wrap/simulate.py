@@ -228,26 +228,39 @@ def simulate(config=None, stop_time: float = 1.0, step: float | None = None,
     return result
 
 
-def _progress(bar, wanted, started, done, total):
+def _progress(bar, wanted, started, done, total, desc="simulate", unit="step", by=1):
     if wanted is False:
         return None
     if bar is None and (wanted or clock.monotonic() - started > 1.0):
         from tqdm import tqdm
-        bar = tqdm(total=total, unit="step", desc="simulate", leave=False)
+        bar = tqdm(total=total, unit=unit, desc=desc, leave=False)
         bar.update(done)
         return bar
     if bar is not None:
-        bar.update(1)
+        bar.update(by)
     return bar
 
 
-def to_csv(result: np.ndarray, path) -> None:
-    """A header of names (quoted: matrix names hold commas), then one row per time."""
+WRITE_CHUNK = 2000  # rows written between two updates of the progress bar
+
+
+def to_csv(result: np.ndarray, path, progress=False) -> None:
+    """A header of names (quoted: matrix names hold commas), then one row per time.
+    progress: as simulate's (None: a bar once writing takes longer than a second)."""
     import csv
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(result.dtype.names)
-        w.writerows([repr(float(v)) for v in row] for row in result)
+    bar, started = None, clock.monotonic()
+    try:
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(result.dtype.names)
+            for k in range(0, len(result), WRITE_CHUNK):
+                rows = result[k:k + WRITE_CHUNK]
+                w.writerows([repr(float(v)) for v in row] for row in rows)
+                bar = _progress(bar, progress, started, k + len(rows), len(result),
+                                desc="write", unit="row", by=len(rows))
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def read_csv(path) -> np.ndarray:

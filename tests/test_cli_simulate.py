@@ -119,3 +119,52 @@ def test_a_fifo_as_config_or_input_is_refused_not_waited_on(tmp_path, option):
     except subprocess.TimeoutExpired:
         pytest.fail(f"{option} FIFO: the run waited on the FIFO")
     refused(r, fifo, "not a regular file")
+
+
+def test_cli_speaks_fmpys_output_and_output_interval(tmp_path):
+    out = tmp_path / "r.csv"
+    r = run_cli("simulate", "--stop-time", "1", "--output-interval", "0.25", "--backend", "core",
+                "--output", "LLA[3]", "V_ECEF[1]", "--output", "Fuel", "--out", out)
+    assert r.returncode == 0, r.stderr
+    result = read_csv(out)
+    assert result.dtype.names == ("time", "LLA[3]", "V_ECEF[1]", "Fuel")
+    assert result["time"].tolist() == [0.0, 0.25, 0.5, 0.75, 1.0]
+    alias = run_cli("simulate", "--stop-time", "1", "--step", "0.25", "--backend", "core",
+                    "--out", tmp_path / "s.csv")
+    assert alias.returncode == 0 and read_csv(tmp_path / "s.csv")["time"].tolist() == \
+        result["time"].tolist()
+    default = run_cli("simulate", "--stop-time", "0.1", "--backend", "core", "--out", out)
+    assert default.returncode == 0 and len(read_csv(out)) == 11  # the FMU's 0.01
+    refused(run_cli("simulate", "--stop-time", "1", "--output", "LLA[4]", "--out", out),
+            "'LLA[4]' is not an output")
+    refused(run_cli("simulate", "--stop-time", "1", "--step", "0.5", "--output-interval", "0.5",
+                    "--out", out), "not both")
+
+
+def test_cli_progress_covers_writing_the_result(tmp_path, monkeypatch):
+    import numpy as np
+    from pyfmi_wrap.simulate import RESULT_DTYPE, to_csv
+    updates = []
+
+    class Bar:
+        def __init__(self, total, unit, desc, leave):
+            self.desc = desc
+        def update(self, n):
+            updates.append((self.desc, n))
+        def close(self):
+            pass
+    import tqdm
+    monkeypatch.setattr(tqdm, "tqdm", Bar)
+    result = np.zeros(5000, dtype=RESULT_DTYPE)
+    to_csv(result, tmp_path / "r.csv", progress=True)
+    assert sum(n for d, n in updates if d == "write") == 5000
+    assert len([u for u in updates if u[0] == "write"]) >= 2
+
+
+def test_a_degenerate_configuration_exits_2_on_both_backends(tmp_path):
+    config = tmp_path / "centre.json"
+    config.write_text(json.dumps({"initial_location": [0, 0, -6378137]}))
+    for backend in ("fmu", "core"):
+        refused(run_cli("simulate", "--config", config, "--stop-time", "1", "--step", "0.1",
+                        "--backend", backend, "--out", tmp_path / "r.csv"),
+                "initial state is not finite")
