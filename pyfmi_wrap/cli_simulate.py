@@ -41,7 +41,7 @@ def _plot_folder(folder: str) -> None:
 
 
 def main(args) -> int:
-    from pyfmi_wrap.simulate import output_columns, read_csv, simulate, to_csv
+    from pyfmi_wrap.simulate import output_columns, read_csv, select, simulate, to_csv
     if args.step is not None and args.output_interval is not None:
         raise ValueError("give --output-interval or --step (its alias), not both")
     step = args.output_interval if args.output_interval is not None else args.step
@@ -63,11 +63,11 @@ def main(args) -> int:
     quiet = getattr(args, "quiet", False)
     progress = False if quiet else None
     result = simulate(config, args.stop_time, step, inputs, backend=args.backend,
-                      start_time=args.start_time, progress=progress, output=args.output)
-    to_csv(result, args.out, progress=progress)
+                      start_time=args.start_time, progress=progress)  # all: the plots need them
+    to_csv(select(result, output_columns(args.output)), args.out, progress=progress)
     print(f"{len(result)} rows -> {args.out}")
     if args.plot:
         from pyfmi_wrap.plots import save_plots
-        for path in save_plots(result, args.plot):
+        for path in save_plots(result, args.plot, config=config):
             print(f"plot -> {path}")
     return 0

@@ -56,7 +56,7 @@ def main(out_dir: Path, backend: str = "fmu") -> np.ndarray:
     out_dir.mkdir(parents=True, exist_ok=True)
     to_csv(result, out_dir / "demo.csv")
     print(summary(result))
-    for path in save_plots(result, out_dir):
+    for path in save_plots(result, out_dir, config=CONFIG):
         print(f"  plot -> {path}")
     print(f"  result -> {out_dir / 'demo.csv'}")
     return result

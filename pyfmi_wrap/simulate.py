@@ -220,12 +220,17 @@ def simulate(config=None, stop_time: float = 1.0, step: float | None = None,
             bar.close()
         if own:
             body.close()
-    if len(columns) == len(OUTPUT_SCALARS) and columns == list(OUTPUT_SCALARS):
-        return full
-    result = np.zeros(len(grid), dtype=[("time", float)] + [(n, float) for n in columns])
-    for n in result.dtype.names:
-        result[n] = full[n]
-    return result
+    return select(full, columns)
+
+
+def select(result: np.ndarray, columns: list) -> np.ndarray:
+    """time and the given output columns of a result (itself when it is all of them)."""
+    if list(columns) == list(result.dtype.names[1:]):
+        return result
+    out = np.zeros(len(result), dtype=[("time", float)] + [(n, float) for n in columns])
+    for n in out.dtype.names:
+        out[n] = result[n]
+    return out
 
 
 def _progress(bar, wanted, started, done, total, desc="simulate", unit="step", by=1):
