@@ -78,14 +78,17 @@ class Block:
     """One body. backend="fmu" (default) drives the FMU with fmpy; "core" the cffi C core."""
 
     def __init__(self, config=None, *, backend: str = "fmu", fmu=None,
-                 start_time: float = 0.0, step: float = 0.01, **parameters):
+                 start_time: float = 0.0, step: float | None = None, **parameters):
         """config: a Config, or a dict of parameter values by FMU name; parameters: more
-        values by name (they win)."""
+        values by name (they win); step: step()'s default h (default the FMU's
+        DefaultExperiment step: sample_time when > 0, else 0.01)."""
         values = dict(config.as_dict() if hasattr(config, "as_dict") else config or {})
         values.update(parameters)
         self.config, self.warnings = configs.complete(values)
         self.start_time = float(start_time)
-        self.default_step = float(step)
+        sample_time = float(self.config["sample_time"])
+        self.default_step = float(step if step is not None else
+                                  sample_time if sample_time > 0 else 0.01)
         self.u = np.zeros(N_INPUTS)
         if backend == "fmu":
             self._impl = _FmuBackend(self.config, fmu, self.start_time)

@@ -108,3 +108,12 @@ def test_an_input_table_column_that_is_not_an_input_is_refused():
         simulate(CONFIG, 0.1, 0.05, table[[n for n in names if n != "M[3]"]], backend="core")
     with pytest.raises(ValueError, match="'Force' is not one"):
         simulate(CONFIG, 0.1, 0.05, {"Force": [1, 2, 3]}, backend="core")
+
+
+def test_blocks_default_step_is_the_fmus_default_experiment():
+    with Block(CONFIG, backend="core") as body:
+        body.step()
+        assert body.time == 0.01
+    with Block(dict(CONFIG, sample_time=0.2), backend="core") as body:
+        body.step()
+        assert body.time == 0.2
