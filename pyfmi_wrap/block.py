@@ -82,9 +82,11 @@ class Block:
         """config: a Config, or a dict of parameter values by FMU name; parameters: more
         values by name (they win); step: step()'s default h (default the FMU's
         DefaultExperiment step: sample_time when > 0, else 0.01)."""
+        from pyfmi_wrap.simulate import with_start_values
         values = dict(config.as_dict() if hasattr(config, "as_dict") else config or {})
         values.update(parameters)
-        self.config, self.warnings = configs.complete(values)
+        # scalar FMU names (initial_location[3]) merged into their parameters, then checked
+        self.config, self.warnings = configs.complete(with_start_values(values, None))
         self.start_time = float(start_time)
         sample_time = float(self.config["sample_time"])
         self.default_step = float(step if step is not None else

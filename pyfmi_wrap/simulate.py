@@ -6,6 +6,7 @@ field and input names), linearly interpolated at the communication points and he
 """
 from __future__ import annotations
 
+import copy
 import time as clock
 
 import numpy as np
@@ -100,13 +101,16 @@ PARAMETER_NAMES = _parameter_scalars()
 
 def with_start_values(config, start_values: dict | None) -> dict:
     """A config (Config, dict or None) with fmpy-style start values merged in: scalar FMU
-    names of parameters (``initial_location[3]``, ``empty_inertia[1,2]``) or whole ones."""
+    names of parameters (``initial_location[3]``, ``empty_inertia[1,2]``) or whole ones.
+    Scalar names among the config's own keys are merged the same way."""
     values = dict(config.as_dict() if hasattr(config, "as_dict") else config or {})
-    if not start_values:
-        return values
-    if not isinstance(start_values, dict):
+    if start_values is not None and not isinstance(start_values, dict):
         raise ValueError("start_values is a dict of values by FMU name, "
                          "e.g. {'initial_location[3]': 1000.0}")
+    elements = [n for n in values if n in PARAMETER_NAMES and PARAMETER_NAMES[n][1] is not None]
+    start_values = {**{n: values.pop(n) for n in elements}, **(start_values or {})}
+    if not start_values:
+        return values
     known = list(PARAMETER_NAMES) + [p.name for p in PARAMETERS]
     unknown = [n for n in start_values if n not in known]
     if unknown:
@@ -114,24 +118,19 @@ def with_start_values(config, start_values: dict | None) -> dict:
                 or n in OUTPUT_SCALARS else "not a parameter" for n in unknown)
         raise ConfigError("start_values: " + "; ".join(
             f"{shown(n)} is {w}{did_you_mean(n, known)}" for n, w in zip(unknown, what)))
-    values, _ = configs.complete(values)  # the base checked, vectors as nested lists
-    for name, value in start_values.items():
+    for name, value in start_values.items():  # whole parameters first, then their elements
         if name not in PARAMETER_NAMES or PARAMETER_NAMES[name][1] is None:
             values[PARAMETER_NAMES[name][0] if name in PARAMETER_NAMES else name] = value
+    # checked, and copied: complete() hands back the variable table's own default lists
+    values = copy.deepcopy(configs.complete(values)[0])
     for name, value in start_values.items():
         if name in PARAMETER_NAMES and PARAMETER_NAMES[name][1] is not None:
             parameter, k = PARAMETER_NAMES[name]
             shape = BY_NAME[parameter].shape
-            current = values[parameter]
-            try:  # a whole vector given as well is indexed as given
-                if len(shape) == 1:
-                    current[k] = value
-                else:
-                    current[k // 3][k % 3] = value
-            except (TypeError, IndexError, KeyError):
-                raise ConfigError(f"start_values: {name} and {parameter} = "
-                                  f"{shown(start_values.get(parameter))} disagree in shape"
-                                  ) from None
+            if len(shape) == 1:
+                values[parameter][k] = value
+            else:
+                values[parameter][k // 3][k % 3] = value
     return values
 
 

@@ -117,3 +117,23 @@ def test_blocks_default_step_is_the_fmus_default_experiment():
     with Block(dict(CONFIG, sample_time=0.2), backend="core") as body:
         body.step()
         assert body.time == 0.2
+
+
+def test_a_config_may_use_scalar_fmu_names():
+    with Block({"initial_location[3]": 1000.0, "initial_location[1]": 45.0},
+               backend="core") as body:
+        assert body.outputs.LLA.tolist() == pytest.approx([45.0, 0.0, 1000.0])
+    r = simulate({"initial_location[3]": 1000.0}, 0.1, 0.05, backend="core")
+    assert r["LLA[3]"][0] == pytest.approx(1000.0)
+    with pytest.raises(ConfigError, match=r"'initial_locaton\[3\]' is not a parameter \(did "
+                                          r"you mean initial_location"):
+        Block({"initial_locaton[3]": 1000.0}, backend="core")
+
+
+def test_start_values_leave_the_variable_tables_defaults_alone():
+    from generators.model.variables import default_config
+    before = repr(default_config())
+    simulate({}, 0.1, 0.05, backend="core", start_values={"initial_location[3]": 7.0,
+                                                          "full_inertia[2,2]": 3.0})
+    Block({"initial_euler[1]": 0.1}, backend="core").close()
+    assert repr(default_config()) == before
