@@ -168,3 +168,10 @@ def test_a_degenerate_configuration_exits_2_on_both_backends(tmp_path):
         refused(run_cli("simulate", "--config", config, "--stop-time", "1", "--step", "0.1",
                         "--backend", backend, "--out", tmp_path / "r.csv"),
                 "initial state is not finite")
+
+
+def test_an_input_csv_column_that_is_not_an_input_is_refused(tmp_path):
+    path = tmp_path / "in.csv"
+    path.write_text(HEADER.strip() + ",Fx\n0,0,0,0,0,0,0,0,1\n")
+    refused(run_cli("simulate", "--stop-time", "1", "--step", "0.5", "--input", path,
+                    "--out", tmp_path / "r.csv", "--backend", "core"), "not inputs: 'Fx'")
