@@ -28,7 +28,8 @@ N_INPUTS, N_OUTPUTS, N_STATES = len(INPUT_SCALARS), len(OUTPUT_SCALARS), len(STA
 VR = value_references()
 INPUT_VRS = [VR[n] for n in INPUT_SCALARS]
 OUTPUT_VRS = [VR[n] for n in OUTPUT_SCALARS]
-_INSTANCE_NUMBERS = itertools.count(1)  # each FMU instance of the process has its own name
+_INSTANCE_NUMBERS = itertools.count(1)
+DEGENERATE = "(a degenerate configuration, e.g. a body at the planet's centre)"  # each FMU instance of the process has its own name
 
 
 class Outputs:
@@ -77,14 +78,19 @@ class Block:
     """One body. backend="fmu" (default) drives the FMU with fmpy; "core" the cffi C core."""
 
     def __init__(self, config=None, *, backend: str = "fmu", fmu=None,
-                 start_time: float = 0.0, step: float = 0.01, **parameters):
+                 start_time: float = 0.0, step: float | None = None, **parameters):
         """config: a Config, or a dict of parameter values by FMU name; parameters: more
-        values by name (they win)."""
+        values by name (they win); step: step()'s default h (default the FMU's
+        DefaultExperiment step: sample_time when > 0, else 0.01)."""
+        from pyfmi_wrap.simulate import with_start_values
         values = dict(config.as_dict() if hasattr(config, "as_dict") else config or {})
         values.update(parameters)
-        self.config, self.warnings = configs.complete(values)
+        # scalar FMU names (initial_location[3]) merged into their parameters, then checked
+        self.config, self.warnings = configs.complete(with_start_values(values, None))
         self.start_time = float(start_time)
-        self.default_step = float(step)
+        sample_time = float(self.config["sample_time"])
+        self.default_step = float(step if step is not None else
+                                  sample_time if sample_time > 0 else 0.01)
         self.u = np.zeros(N_INPUTS)
         if backend == "fmu":
             self._impl = _FmuBackend(self.config, fmu, self.start_time)
@@ -93,6 +99,7 @@ class Block:
         else:
             raise ValueError(f"backend must be 'fmu' or 'core', not {backend!r}")
         self.backend = backend
+        self._grid = None  # (t0, h, k): the time is t0 + k·h while steps of h follow
 
     # -- the three operations
     @property
@@ -119,7 +126,16 @@ class Block:
         h = float(h)
         if not (h > 0 and np.isfinite(h)):
             raise ValueError(f"step size must be finite and > 0, got {h}")
-        self._impl.do_step(h, self._impl.time if t is None else float(t))
+        if t is not None:
+            t0, k = float(t), 0
+        elif self._grid is not None and self._grid[1] == h:
+            t0, _, k = self._grid
+        else:
+            t0, k = self._impl.time, 0
+        now = t0 + k * h  # a step counter per step size: no running sum of h
+        self._impl.do_step(h, now)
+        self._grid = (t0, h, k + 1)
+        self._impl.time = t0 + (k + 1) * h  # the state's time, kept by get_state
 
     def step(self, F=None, M=None, m_dot=None, h: float | None = None) -> Outputs:
         """Set the inputs, advance h (default: the block's step), return the new outputs."""
@@ -129,6 +145,7 @@ class Block:
     def reset(self):
         self._impl.reset()
         self.u = np.zeros(N_INPUTS)
+        self._grid = None
 
     # -- state
     def get_state(self) -> bytes:
@@ -137,6 +154,7 @@ class Block:
 
     def set_state(self, blob: bytes):
         self._impl.set_state(bytes(blob))
+        self._grid = None  # the counter restarts from the restored time
 
     def close(self):
         if self._impl is not None:
@@ -163,8 +181,7 @@ class _CoreBackend:
         from pyfmi_wrap.core import Core
         self.core = Core(config)
         if not np.all(np.isfinite(self.core.state)):
-            raise ValueError("the initial state is not finite (a degenerate configuration, "
-                             "e.g. a body at the planet's centre)")
+            raise ValueError(f"the initial state is not finite {DEGENERATE}")
         self.start_time = self.time = start_time
         self.u = np.zeros(N_INPUTS)
         self.sample_time = float(config["sample_time"])
@@ -248,6 +265,9 @@ class _FmuBackend:
         self.slave.setDebugLogging(True, ["logStatusWarning", "logStatusError"])
         try:
             self._call(self._initialize)
+        except RuntimeError as e:  # the parameters passed the rules: the configuration is
+            self.close()           # degenerate, bad input as on the core backend
+            raise ValueError(f"{e} {DEGENERATE}") from None
         except Exception:
             self.close()
             raise
