@@ -291,3 +291,12 @@ def test_warnings_are_data_the_check_can_be_generated_from():
     for w in rules.WARNINGS:
         assert isinstance(w.applies(ir.Param), ir.Expr), w.text
         assert w.text.count("{}") == len(w.quoted)
+
+
+def test_a_completed_config_does_not_share_the_tables_defaults():
+    from generators.model.variables import default_config
+    config, _ = complete({})
+    config["initial_location"][0] = 45.0
+    config["empty_inertia"][0][0] = 9.0
+    assert default_config()["initial_location"] == [0.0, 0.0, 0.0]
+    assert default_config()["empty_inertia"][0][0] == 1.0

@@ -6,6 +6,7 @@ and the docs. Value references are assigned in table order.
 """
 from __future__ import annotations
 
+import copy
 import hashlib
 import math
 from dataclasses import dataclass
@@ -166,8 +167,9 @@ def value_references() -> dict:
 
 
 def default_config() -> dict:
-    """Parameter values by variable name, as nested lists (the JSON config shape)."""
-    return {p.name: p.default for p in PARAMETERS}
+    """Parameter values by variable name, as nested lists (the JSON config shape): a fresh
+    copy, so that changing it never changes the table's defaults."""
+    return {p.name: copy.deepcopy(p.default) for p in PARAMETERS}
 
 
 def flatten_config(config: dict) -> dict:
