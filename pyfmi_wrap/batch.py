@@ -4,8 +4,15 @@ Each body has its own parameter record, derived constants, state and constant in
 element-major (element k of body i at [k, i]) so that generators/targets/c/lanes.py's kernel
 advances a chunk of bodies with vector instructions; chunks are split over threads (OpenMP).
 Bodies that share substeps and sample_time run together (the loop counts are per chunk).
-Vector lanes perform the scalar code's IEEE operations, so every body gets the doubles of a
-separate ``Core`` run.
+Vector lanes perform the scalar code's IEEE operations (no FMA contraction, no fast-math), so
+every body gets the doubles of a separate ``Core`` run.
+
+Dispatch at run time: the lanes kernel is compiled into one library for several instruction
+sets (x86-64 baseline SSE2, AVX2 and AVX-512 with 512-bit vectors preferred, each by a GCC
+target pragma) and the widest one the CPU supports (``__builtin_cpu_supports``) runs; fewer
+than SCALAR_BELOW bodies run the scalar eom_update body by body, which is faster there. One
+library serves every machine the build directory is shared with, and the tests can run every
+path the CPU has.
 """
 from __future__ import annotations
 
@@ -19,29 +26,123 @@ from generators.model.variables import PARAMETER_SCALARS, default_config
 from generators.targets.c import lanes
 from pyfmi_wrap.core import N_INPUTS, N_STATES, compile_library, parameter_record
 
-CHUNK = 128  # bodies per vector chunk: scratch of a chunk stays in the L2 cache
+MAX_CHUNK = 32     # bodies per vector chunk at most: its scratch and records stay in L1
+SCALAR_BELOW = 4   # fewer bodies than this: the scalar eom_update, body by body
+
+# path numbers of eom_lanes_run (AUTO: the widest the CPU has, scalar below SCALAR_BELOW)
+AUTO, SCALAR, SSE2, AVX2, AVX512 = -1, 0, 1, 2, 3
+PATHS = {SCALAR: "scalar eom_update", SSE2: "lanes x86-64 (SSE2, 2 doubles)",
+         AVX2: "lanes AVX2 (4 doubles)", AVX512: "lanes AVX-512 (8 doubles)"}
 
 BATCH_CDEF = """
 #define EOM_N_DERIVED ...
 void eom_prepare(const double p[], double d[]);
 void eom_initialize(const double p[], const double d[], double x[]);
+int eom_lanes_paths(void);
 int eom_lanes_run(long n, const double p[], const double d[], double x[], const double u[],
-                  long samples, const double T[], double xs[], int threads);
+                  long samples, const double T[], double xs[], int threads, int path,
+                  long chunk);
+"""
+
+ISA = r"""
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define EOM_LANES_X86 1
+#pragma GCC push_options
+#pragma GCC target("arch=x86-64-v3")
+%(avx2)s
+#pragma GCC pop_options
+#pragma GCC push_options
+#pragma GCC target("arch=x86-64-v4,prefer-vector-width=512")
+%(avx512)s
+#pragma GCC pop_options
+#endif
 """
 
 # xs: (samples, n, 15) states at each sample before its update, or NULL.
 DRIVER = r"""
 #include <stdlib.h>
-int eom_lanes_run(long n, const double p[], const double d[], double x[], const double u[],
-                  long samples, const double T[], double xs[], int threads)
+#include <string.h>
+typedef void (*eom_lanes_kernel)(long, long, const double *, const double *, const double *,
+                                 const double *, double, double *, double *);
+
+/* bit k set: path k runs on this CPU */
+int eom_lanes_paths(void)
 {
-    long chunks = (n + %(chunk)d - 1) / %(chunk)d, c;
+    int paths = 1 << 0 | 1 << 1;
+#ifdef EOM_LANES_X86
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("x86-64-v3")) paths |= 1 << 2;
+    if (__builtin_cpu_supports("x86-64-v4")) paths |= 1 << 3;
+#endif
+    return paths;
+}
+
+static eom_lanes_kernel kernel_of(int path)
+{
+#ifdef EOM_LANES_X86
+    if (path == 3) return eom_update_lanes_avx512;
+    if (path == 2) return eom_update_lanes_avx2;
+#endif
+    (void)path;
+    return eom_update_lanes_generic;
+}
+
+/* body i alone through the scalar core: gather its columns, run, scatter the state */
+static void scalar_body(long i, long n, const double p[], const double d[], double x[],
+                        const double u[], long samples, const double T[], double xs[])
+{
+    double pi[EOM_N_PARAMETERS], di[EOM_N_DERIVED > 0 ? EOM_N_DERIVED : 1], xi[EOM_N_STATES],
+           ui[EOM_N_INPUTS], next[EOM_N_STATES];
+    long j;
+    int k;
+    for (k = 0; k < EOM_N_PARAMETERS; ++k) pi[k] = p[k * n + i];
+    for (k = 0; k < EOM_N_DERIVED; ++k) di[k] = d[k * n + i];
+    for (k = 0; k < EOM_N_STATES; ++k) xi[k] = x[k * n + i];
+    for (k = 0; k < EOM_N_INPUTS; ++k) ui[k] = u[k * n + i];
+    for (j = 0; j < samples; ++j) {
+        if (xs) memcpy(xs + (j * n + i) * EOM_N_STATES, xi, sizeof xi);
+        eom_update(pi, di, xi, ui, T[j], next);
+        memcpy(xi, next, sizeof xi);
+    }
+    for (k = 0; k < EOM_N_STATES; ++k) x[k * n + i] = xi[k];
+}
+
+/* path: -1 the widest this CPU has (the scalar core below %(scalar_below)d bodies), else one
+   of eom_lanes_paths(); chunk: bodies per chunk, 0 for the default (the bodies shared out
+   evenly over the threads, at most %(max_chunk)d a chunk, a multiple of 8) */
+int eom_lanes_run(long n, const double p[], const double d[], double x[], const double u[],
+                  long samples, const double T[], double xs[], int threads, int path,
+                  long chunk)
+{
+    long chunks, c;
     int failed = 0;
+    eom_lanes_kernel kernel;
+    if (threads < 1) threads = 1;
+    if (path < 0) {
+        int have = eom_lanes_paths();
+        path = n < %(scalar_below)d ? 0 : have & 1 << 3 ? 3 : have & 1 << 2 ? 2 : 1;
+    }
+    if (!(eom_lanes_paths() & 1 << path)) return 2;
+    if (path == 0) {
+        if (threads > n) threads = (int)n;
+        #pragma omp parallel for schedule(static) num_threads(threads)
+        for (c = 0; c < n; ++c) scalar_body(c, n, p, d, x, u, samples, T, xs);
+        return 0;
+    }
+    kernel = kernel_of(path);
+    if (chunk <= 0) {
+        chunk = (n + threads - 1) / threads;
+        chunk = (chunk + 7) / 8 * 8;
+        if (chunk > %(max_chunk)d) chunk = %(max_chunk)d;
+    }
+    chunks = (n + chunk - 1) / chunk;
+    if (threads > chunks) threads = (int)chunks;
     #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
     for (c = 0; c < chunks; ++c) {
-        long c0 = c * %(chunk)d, m = n - c0 < %(chunk)d ? n - c0 : %(chunk)d, j, i;
+        long c0 = c * chunk, m = n - c0 < chunk ? n - c0 : chunk, j, i;
         int k;
-        double *scratch = malloc(sizeof(double) * (EOM_LANES_SCRATCH > 0 ? EOM_LANES_SCRATCH : 1) * m);
+        double *scratch = aligned_alloc(64, sizeof(double) * 8 *
+            ((EOM_LANES_SCRATCH > 0 ? EOM_LANES_SCRATCH : 1) * EOM_LANES_PITCH(m) / 8));
         if (!scratch) {
             failed = 1;
             continue;
@@ -51,7 +152,7 @@ int eom_lanes_run(long n, const double p[], const double d[], double x[], const 
                 for (i = 0; i < m; ++i)
                     for (k = 0; k < EOM_N_STATES; ++k)
                         xs[(j * n + c0 + i) * EOM_N_STATES + k] = x[k * n + c0 + i];
-            eom_update_lanes(m, n, p + c0, d + c0, x + c0, u + c0, T[j], x + c0, scratch);
+            kernel(m, n, p + c0, d + c0, x + c0, u + c0, T[j], x + c0, scratch);
         }
         free(scratch);
     }
@@ -60,13 +161,27 @@ int eom_lanes_run(long n, const double p[], const double d[], double x[], const 
 """
 
 
+def source() -> str:
+    """The C source of the batch library (the generated core is compiled with it)."""
+    m = build_module(default_config(), folded=False)
+    generic, _ = lanes.render(m, "eom_update_lanes_generic")
+    variants = {isa: lanes.render(m, f"eom_update_lanes_{isa}", preamble=False,
+                                  masked=isa == "avx512")[0] for isa in ("avx2", "avx512")}
+    return ("#include <math.h>\n#include \"eom_core.h\"\n" + generic
+            + ISA % variants
+            + DRIVER % {"max_chunk": MAX_CHUNK, "scalar_below": SCALAR_BELOW})
+
+
 @lru_cache(maxsize=None)
 def library():
-    """(ffi, lib) of the core with the lanes kernel and its driver."""
-    kernel, _ = lanes.render(build_module(default_config(), folded=False))
-    source = "#include <math.h>\n#include \"eom_core.h\"\n" + kernel + DRIVER % {"chunk": CHUNK}
-    return compile_library("batch", source, BATCH_CDEF,
-                           ("-fopenmp", "-O3", "-march=native", "-fno-math-errno"))
+    """(ffi, lib) of the core with the lanes kernels and their driver."""
+    return compile_library("batch", source(), BATCH_CDEF, ("-fopenmp", "-O3", "-fno-math-errno"))
+
+
+def available_paths() -> dict:
+    """{path number: description} of the paths this CPU runs."""
+    have = library()[1].eom_lanes_paths()
+    return {k: v for k, v in PATHS.items() if have & 1 << k}
 
 
 class Batch:
@@ -105,8 +220,11 @@ class Batch:
         """(n, 15) current states."""
         return self.x.T.copy()
 
-    def run(self, T, u=None, states=True, threads: int | None = None):
+    def run(self, T, u=None, states=True, threads: int | None = None, path: int = AUTO,
+            chunk: int = 0):
         """Advance every body by len(T) samples with its inputs held: u (7,) or (n, 7).
+        path: AUTO, or one of available_paths() (SCALAR, SSE2, AVX2, AVX512); chunk: bodies
+        per vector chunk (0: by body count and threads).
 
         Returns (len(T), n, 15) states before each sample's update (as Core.run), or None."""
         T = np.ascontiguousarray(np.atleast_1d(T), dtype=float)
@@ -121,7 +239,10 @@ class Batch:
             xs = np.empty((len(T), len(idx), N_STATES)) if states else None
             failed = self.lib.eom_lanes_run(len(idx), self._buf(p), self._buf(d), self._buf(x),
                                             self._buf(ug), len(T), self._buf(T),
-                                            self._buf(xs), threads)
+                                            self._buf(xs), threads, path, chunk)
+            if failed == 2:
+                raise ValueError(f"path {path} does not run on this CPU "
+                                 f"(available: {available_paths()})")
             if failed:
                 raise MemoryError("the batch runner could not allocate its scratch memory")
             self.x[:, idx] = x

@@ -1,9 +1,16 @@
-"""The batch runner gives, body for body, the doubles of separate Core runs."""
+"""The batch runner gives, body for body, the doubles of separate Core runs, on every dispatch
+path this CPU runs (the paths it cannot run are skipped with their names: pytest -rs)."""
 from __future__ import annotations
 
-import numpy as np
+import re
+import subprocess
+from pathlib import Path
 
-from pyfmi_wrap.batch import Batch
+import numpy as np
+import pytest
+
+from pyfmi_wrap import batch as batch_module
+from pyfmi_wrap.batch import AUTO, PATHS, Batch, available_paths
 from pyfmi_wrap.core import Core
 from tests.scenarios import ASYMMETRIC_EMPTY, ASYMMETRIC_FULL
 
@@ -14,18 +21,48 @@ CONFIGS = [
     for k in range(37)]
 INPUTS = np.array([[0.5 * np.sin(k), 0.2, -0.1, 0.01 * k, 0.0, -0.02, -0.05 * (k % 3)]
                    for k in range(len(CONFIGS))])
+# bodies whose tank empties during the run (and one that fills up and is held full)
+for k, (m0, m_dot) in enumerate([(0.52, -0.9), (0.55, -2.0), (0.6, -0.4), (1.98, 0.9)]):
+    CONFIGS[3 * k]["initial_mass"] = m0
+    INPUTS[3 * k, 6] = m_dot
 
 
-def test_batch_equals_separate_core_runs():
+def _separate(configs, inputs, T):
+    out = []
+    for i, config in enumerate(configs):
+        _, want = Core(config).run(T, inputs[i], outputs=False)
+        out.append(want)
+    return out
+
+
+def _path(path):
+    if path not in available_paths():
+        pytest.skip(f"{PATHS[path]} does not run on this CPU")
+
+
+@pytest.mark.parametrize("path", sorted(PATHS))
+@pytest.mark.parametrize("chunk", [0, 8, 24])
+def test_every_path_equals_separate_core_runs(path, chunk):
+    _path(path)
     T = np.full(40, 0.02)
+    wants = _separate(CONFIGS, INPUTS, T)
     batch = Batch(CONFIGS)
-    got = batch.run(T, INPUTS, threads=2)
-    for i, config in enumerate(CONFIGS):
-        _, want = Core(config).run(T, INPUTS[i], outputs=False)
-        assert np.array_equal(got[:, i, :], want), f"body {i} differs"
+    got = batch.run(T, INPUTS, threads=2, path=path, chunk=chunk)
+    for i, want in enumerate(wants):
+        assert np.array_equal(got[:, i, :], want), f"body {i} differs on {PATHS[path]}"
     last = Core(CONFIGS[-1])
     last.run(T, INPUTS[-1], outputs=False)
     assert np.array_equal(batch.states[-1], last.state)
+    emptied = [i for i in range(0, 12, 3) if got[-1, i, 14] in (0.5, 2.0)]
+    assert len(emptied) >= 3  # the tank runs empty (or full) in the run
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 9])
+def test_few_bodies_on_the_default_path(n):
+    T = np.full(25, 0.02)
+    got = Batch(CONFIGS[:n]).run(T, INPUTS[:n], path=AUTO)
+    for i, want in enumerate(_separate(CONFIGS[:n], INPUTS[:n], T)):
+        assert np.array_equal(got[:, i, :], want), f"body {i} of {n} differs"
 
 
 def test_one_config_many_bodies_and_continuing():
@@ -37,11 +74,36 @@ def test_one_config_many_bodies_and_continuing():
     assert all(np.array_equal(x[:, i, :], want[10:]) for i in range(5))
 
 
-def test_bodies_with_different_substeps_and_sample_times():
+@pytest.mark.parametrize("path", sorted(PATHS))
+def test_bodies_with_different_substeps_and_sample_times(path):
+    _path(path)
     configs = [{"substeps": 1 + k % 3, "sample_time": 0.0 if k % 2 else 0.03,
                 "initial_body_rates": [0.3, 0.1 * k, -0.2]} for k in range(11)]
     T = np.full(15, 0.02)
-    got = Batch(configs).run(T, [0.1, 0.0, 0.2, 0.0, 0.01, 0.0, -0.1])
+    got = Batch(configs).run(T, [0.1, 0.0, 0.2, 0.0, 0.01, 0.0, -0.1], path=path)
     for i, config in enumerate(configs):
         _, want = Core(config).run(T, [0.1, 0.0, 0.2, 0.0, 0.01, 0.0, -0.1], outputs=False)
         assert np.array_equal(got[:, i, :], want), f"body {i} differs"
+
+
+def test_a_path_the_cpu_lacks_is_refused():
+    missing = [p for p in PATHS if p not in available_paths()]
+    if not missing:
+        pytest.skip("this CPU runs every path")
+    with pytest.raises(ValueError):
+        Batch({}, n=3).run([0.01], path=missing[0])
+
+
+def test_no_fused_multiply_add_in_the_library():
+    """Vector lanes must round like the scalar code: no FMA contraction on any path."""
+    batch_module.library()
+    maps = Path("/proc/self/maps")
+    if not maps.exists():
+        pytest.skip("no /proc/self/maps to find the loaded library")
+    found = sorted({m for m in re.findall(r"(\S*_eom_batch_\S+\.so)", maps.read_text())})
+    if not found:
+        pytest.skip("the batch library is not mapped")
+    text = subprocess.run(["objdump", "-d", "--no-show-raw-insn", found[-1]], check=True,
+                          capture_output=True, text=True).stdout
+    assert "eom_update_lanes_generic" in text
+    assert not re.search(r"\bv?f(n?m(add|sub)|madd|msub)\w*", text)
