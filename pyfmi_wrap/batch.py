@@ -10,7 +10,8 @@ every body gets the doubles of a separate ``Core`` run.
 Dispatch at run time: the lanes kernel is compiled into one library for several instruction
 sets (x86-64 baseline SSE2, AVX2 and AVX-512 with 512-bit vectors preferred, each by a GCC
 target pragma) and the widest one the CPU supports (``__builtin_cpu_supports``) runs; fewer
-than SCALAR_BELOW bodies run the scalar eom_update body by body, which is faster there. One
+than SCALAR_BELOW bodies, or a CPU without AVX2, run the scalar eom_update body by body,
+which is faster there (the SSE2 lanes stay selectable, for the tests). One
 library serves every machine the build directory is shared with, and the tests can run every
 path the CPU has.
 """
@@ -26,7 +27,8 @@ from generators.model.variables import PARAMETER_SCALARS, default_config
 from generators.targets.c import lanes
 from pyfmi_wrap.core import N_INPUTS, N_STATES, compile_library, parameter_record
 
-MAX_CHUNK = 32     # bodies per vector chunk at most: its scratch and records stay in L1
+MAX_CHUNK = 16     # bodies per vector chunk at most: its scratch and records stay in L1,
+                   # and the dynamic schedule evens out the threads' shares
 SCALAR_BELOW = 4   # fewer bodies than this: the scalar eom_update, body by body
 
 # path numbers of eom_lanes_run (AUTO: the widest the CPU has, scalar below SCALAR_BELOW)
@@ -39,6 +41,7 @@ BATCH_CDEF = """
 void eom_prepare(const double p[], double d[]);
 void eom_initialize(const double p[], const double d[], double x[]);
 int eom_lanes_paths(void);
+void eom_lanes_plan(long n, int threads, int path, long chunk, long plan[3]);
 int eom_lanes_run(long n, const double p[], const double d[], double x[], const double u[],
                   long samples, const double T[], double xs[], int threads, int path,
                   long chunk);
@@ -107,36 +110,53 @@ static void scalar_body(long i, long n, const double p[], const double d[], doub
     for (k = 0; k < EOM_N_STATES; ++k) x[k * n + i] = xi[k];
 }
 
-/* path: -1 the widest this CPU has (the scalar core below %(scalar_below)d bodies), else one
-   of eom_lanes_paths(); chunk: bodies per chunk, 0 for the default (the bodies shared out
-   evenly over the threads, at most %(max_chunk)d a chunk, a multiple of 8) */
-int eom_lanes_run(long n, const double p[], const double d[], double x[], const double u[],
-                  long samples, const double T[], double xs[], int threads, int path,
-                  long chunk)
+/* plan = {path, bodies per chunk, threads} of a run of n bodies.
+   path: -1 the widest this CPU has, AVX-512 or AVX2 (the scalar core below %(scalar_below)d bodies,
+   and without AVX2: two SSE2 lanes are slower than the scalar core), else one of
+   eom_lanes_paths(); chunk: bodies per chunk, 0 for the default (the bodies shared out evenly
+   over the threads, a multiple of 8, at most %(max_chunk)d a chunk); threads: at most one per
+   chunk (per body on the scalar path). */
+void eom_lanes_plan(long n, int threads, int path, long chunk, long plan[3])
 {
-    long chunks, c;
-    int failed = 0;
-    eom_lanes_kernel kernel;
+    long chunks;
     if (threads < 1) threads = 1;
     if (path < 0) {
         int have = eom_lanes_paths();
-        path = n < %(scalar_below)d ? 0 : have & 1 << 3 ? 3 : have & 1 << 2 ? 2 : 1;
+        path = n < %(scalar_below)d ? 0 : have & 1 << 3 ? 3 : have & 1 << 2 ? 2 : 0;
     }
-    if (!(eom_lanes_paths() & 1 << path)) return 2;
     if (path == 0) {
-        if (threads > n) threads = (int)n;
-        #pragma omp parallel for schedule(static) num_threads(threads)
-        for (c = 0; c < n; ++c) scalar_body(c, n, p, d, x, u, samples, T, xs);
-        return 0;
-    }
-    kernel = kernel_of(path);
-    if (chunk <= 0) {
+        chunk = 1;
+    } else if (chunk <= 0) {
         chunk = (n + threads - 1) / threads;
         chunk = (chunk + 7) / 8 * 8;
         if (chunk > %(max_chunk)d) chunk = %(max_chunk)d;
     }
     chunks = (n + chunk - 1) / chunk;
-    if (threads > chunks) threads = (int)chunks;
+    plan[0] = path;
+    plan[1] = chunk;
+    plan[2] = threads > chunks ? chunks : threads;
+}
+
+/* returns 0, 1 (no scratch memory) or 2 (the path does not run on this CPU) */
+int eom_lanes_run(long n, const double p[], const double d[], double x[], const double u[],
+                  long samples, const double T[], double xs[], int threads, int path,
+                  long chunk)
+{
+    long chunks, c, plan[3];
+    int failed = 0;
+    eom_lanes_kernel kernel;
+    eom_lanes_plan(n, threads, path, chunk, plan);
+    path = (int)plan[0];
+    chunk = plan[1];
+    threads = (int)plan[2];
+    if (path < 0 || path > 3 || !(eom_lanes_paths() & 1 << path)) return 2;
+    if (path == 0) {
+        #pragma omp parallel for schedule(static) num_threads(threads)
+        for (c = 0; c < n; ++c) scalar_body(c, n, p, d, x, u, samples, T, xs);
+        return 0;
+    }
+    kernel = kernel_of(path);
+    chunks = (n + chunk - 1) / chunk;
     #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
     for (c = 0; c < chunks; ++c) {
         long c0 = c * chunk, m = n - c0 < chunk ? n - c0 : chunk, j, i;
@@ -176,6 +196,16 @@ def source() -> str:
 def library():
     """(ffi, lib) of the core with the lanes kernels and their driver."""
     return compile_library("batch", source(), BATCH_CDEF, ("-fopenmp", "-O3", "-fno-math-errno"))
+
+
+def plan(n: int, threads: int | None = None, path: int = AUTO, chunk: int = 0) -> dict:
+    """How a run of n bodies goes: its path, bodies per chunk and threads."""
+    lib = library()[1]
+    out = np.zeros(3, dtype=np.int64)
+    lib.eom_lanes_plan(n, threads or os.cpu_count() or 1, path, chunk,
+                       library()[0].from_buffer("long[]", out))
+    return {"path": int(out[0]), "chunk": int(out[1]), "threads": int(out[2]),
+            "lanes": {SCALAR: 1, SSE2: 2, AVX2: 4, AVX512: 8}[int(out[0])]}
 
 
 def available_paths() -> dict:

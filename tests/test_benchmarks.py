@@ -1,4 +1,5 @@
-"""benchmarks/run.py --quick runs and reports every figure, each positive (no timing limits)."""
+"""benchmarks/run.py --quick runs and reports every figure: the plumbing (every figure present,
+min and median of repeats, bounds positive, nothing clamped to zero), no timing limits."""
 from __future__ import annotations
 
 import json
@@ -7,6 +8,13 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+
+# figures that may legitimately be zero or negative: instruction classes the code does not
+# use, overheads, the plan's path number (0: scalar), the per-repeat differences of a target
+# (a noisy one is marked unreliable instead), scipy's integrator share (marked if not positive)
+MAY_BE_ZERO = ("minmax", "blend", "convert", "fma", "compare", "neg", "logic", "overhead",
+               ".path", "differences_ms", "scipy_integrator_us_per_sim_s",
+               "speedup_integrator_only")
 
 
 def _numbers(tree, path=""):
@@ -20,30 +28,62 @@ def _numbers(tree, path=""):
         yield path, tree
 
 
+def _stat(s, what):
+    assert set(s) >= {"min", "median"}, what
+    assert 0 < s["min"] <= s["median"], (what, s)
+
+
 def test_quick_benchmark_reports_every_figure(tmp_path):
     out = tmp_path / "bench.json"
-    subprocess.run([sys.executable, str(ROOT / "benchmarks" / "run.py"), "--quick", "--json",
-                    str(out)], check=True, cwd=ROOT, timeout=300, capture_output=True)
+    run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "run.py"), "--quick",
+                          "--json", str(out)], cwd=ROOT, timeout=600, capture_output=True,
+                         text=True)
+    assert run.returncode == 0, run.stderr[-3000:]
     r = json.loads(out.read_text())
+    assert r["repeats"] >= 5
+    for kind in ("add", "mul", "muladd", "div", "sqrt"):
+        _stat(r["rates"]["scalar"][kind], kind)
     for tag in ("plain", "passes"):
         c = r["core"][tag]
-        for key in ("derivative_ns", "folded_derivative_ns", "substep_ns", "floor_ns"):
-            assert c[key] > 0, (tag, key)
+        for key in ("derivative_ns", "folded_derivative_ns", "outputs_us", "folded_outputs_us",
+                    "substep_ns", "folded_substep_ns"):
+            _stat(c[key], (tag, key))
         assert set(c["sample_us"]) == {"1", "10", "100"}
-        assert c["ops"]["flops"] > 0
-    assert set(r["rates"]) == {"muladd_independent_gflops", "muladd_dependent_gflops",
-                               "div_ns", "sqrt_ns"}
-    for way in ("", "_direct"):
-        assert r["fmu"]["us_per_step" + way] > 0 and 0 <= r["fmu"]["overhead_fraction" + way] < 1
+        for key in ("bound", "folded_bound"):
+            assert c[key]["ns"] > 0 and c[key]["limit"] in c[key]["groups"], (tag, key)
+        assert c["bound_ratio"]["min"] > 0
+        assert c["mix"]["add"] > 0 and c["mix"]["mul"] > 0 and c["mix"]["div"] > 0
+        assert c["mix"]["fma"] == 0 and c["static_mix"]["fma"] == 0  # -ffp-contract=off
+        assert c["ir_ops"]["flops"] > 0
+    for m in ("1", "10", "100"):
+        for way in ("direct", "fmpy"):
+            _stat(r["fmu"][m][way], (m, way))
+            assert r["fmu"][m][f"overhead_{way}"]["min"] < 1
     assert set(r["batch"]) == {"1", "100", "10000"}
-    assert r["numpy"]["substep_us"] > 0 and r["numpy"]["speedup"] > 0
-    for key in ("scipy_us_per_sim_s", "core_us_per_sim_s", "speedup", "scipy_rtol"):
-        assert r["scipy"][key] > 0, key
-    assert r["scipy"]["scipy_error_m"] <= 1e-4 and r["scipy"]["core_error_m"] <= 1e-4
+    for n, b in r["batch"].items():
+        assert b["rate"]["best"] >= b["rate"]["median"] > 0, n
+        assert b["bound_rate"] > 0 and b["fraction_of_bound"]["best"] > 0, n
+    assert r["batch"]["1"]["plan"]["path"] == 0  # one body: the scalar core
+    for key in ("numpy_vectorised", "reference_py", "python_target"):
+        _stat(r["numpy"][key], key)
+        assert r["numpy"]["speedup"][key]["min"] > 0
+    assert r["numpy"]["agreement_with_reference"] < 1e-12
+    s = r["scipy"]
+    for key in ("scipy_us_per_sim_s", "scipy_c_rhs_us_per_sim_s", "core_us_per_sim_s",
+                "rhs_us_per_call"):
+        _stat(s[key], key)
+    assert s["scipy_nfev"] > 0 and s["core_evaluations"] > 0
+    assert s["scipy_error_m"] <= 1e-4 and s["core_error_m"] <= 1e-4
+    assert s["integrator_reliable"] == ("min" in s["speedup_integrator_only"])
     for name in ("c", "python"):
-        assert r["targets"][name]["ms_per_1000_samples"] > 0, name
+        t = r["targets"][name]
+        assert t["ms_per_1000_samples"]["runs"] >= 5, name
+        assert t["reliable"] or "UNRELIABLE" in run.stdout, name
+        if t["reliable"]:
+            _stat(t["ms_per_1000_samples"], name)
     for name, t in r["targets"].items():
         assert "ms_per_1000_samples" in t or t["status"], name
     bad = [(p, v) for p, v in _numbers(r) if not v > 0 and not p.startswith(".machine")
-           and "overhead" not in p and not p.endswith(("compare", "neg"))]
+           and not any(k in p for k in MAY_BE_ZERO)
+           and not (p.startswith(".targets") and not r["targets"][p.split(".")[2]]["reliable"])]
     assert not bad, bad
