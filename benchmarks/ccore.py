@@ -13,8 +13,11 @@ from pathlib import Path
 from generators import ir
 from generators.generate import BUILD
 from generators.model import config as configs
-# the one place the benchmarks import the module builder from
-from generators.model.kernels import build_module
+# the one place the benchmarks import the module builder from (it may move to the pipeline)
+try:
+    from generators.pipeline import build_module
+except ImportError:
+    from generators.model.kernels import build_module
 from generators.targets import c as c_target
 from pyfmi_wrap.core import parameter_record
 

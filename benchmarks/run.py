@@ -121,9 +121,10 @@ def measure(args) -> dict:
                                             args.repeats)
     m = args.target_substeps
     scale = max(1, m // 10)  # fewer samples where each costs more
+    # enough samples that the 2N - N difference stands well above the start-up jitter
     samples = {"default": 200, "python": 60, "matlab": 5} if q else \
-        {"default": max(200, 2000 // scale), "python": max(100, 1000 // scale),
-         "matlab": max(5, 20 // scale), "java": max(400, 4000 // scale)}
+        {"default": max(2000, 20000 // scale), "python": max(100, 1000 // scale),
+         "matlab": max(20, 200 // scale), "java": max(4000, 40000 // scale)}
     out["targets"] = software.all_targets({"substeps": m}, samples, args.repeats,
                                           only=["c", "python"] if q else None)
     out["targets_substeps"] = m

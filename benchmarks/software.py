@@ -151,7 +151,8 @@ def batch_rates(sizes, substeps: int, body_substeps: int, threads: int, repeats:
     runs, out = {}, {}
     for n in sizes:
         batch = Batch({"substeps": substeps}, n=n)
-        samples = max(1, body_substeps // (n * substeps))
+        # a tenth of the work below 100 bodies (the scalar core's rate, a few M/s)
+        samples = max(1, (body_substeps if n >= 100 else body_substeps // 10) // (n * substeps))
         T = np.full(samples, 0.01)
         batch.run(T[:1], ROW[1:], states=False, threads=threads)  # warm the threads
         runs[str(n)] = (lambda b=batch, T=T: b.run(T, ROW[1:], states=False, threads=threads))
