@@ -88,9 +88,10 @@ def _load_fmu(config: dict, folder: Path):
 
 def fmu_step_us(substeps, steps: dict, repeats: int) -> dict:
     """µs per communication step at each substeps: fmpy's FMU2Slave.doStep + getReal of
-    every output, and the same two FMI calls made directly through ctypes with prepared
-    arrays (the FMU's own cost, without fmpy's per-call Python wrapping). All variants are
-    loaded at once and taken in turn inside every repeat."""
+    every output, and the same two FMI calls made directly on the shared library's entry
+    points through ctypes with prepared arrays (the FMU's own cost plus one bare ctypes call
+    each, without fmpy's per-call Python wrapping). All variants are loaded at once and
+    taken in turn inside every repeat."""
     import ctypes
     try:
         from generators.model import config as configs
@@ -106,6 +107,17 @@ def fmu_step_us(substeps, steps: dict, repeats: int) -> dict:
                 folder = Path(tmp) / f"m{m}"
                 folder.mkdir()
                 slaves[m] = _load_fmu(config, folder)
+            raw = {}
+            for m, (slave, _, _) in slaves.items():
+                # the shared library's own entry points (fmpy's fmi2DoStep/fmi2GetReal
+                # methods add a Python wrapper with status and logging checks per call)
+                do_step, get_real = slave.dll.fmi2DoStep, slave.dll.fmi2GetReal
+                do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                                    ctypes.c_int]
+                get_real.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint),
+                                     ctypes.c_size_t, ctypes.POINTER(ctypes.c_double)]
+                do_step.restype = get_real.restype = ctypes.c_int
+                raw[m] = (do_step, get_real)
             variants = [(m, way) for m in substeps for way in ("direct", "fmpy")]
             times: dict = {v: [] for v in variants}
             for r in range(repeats):
@@ -126,11 +138,14 @@ def fmu_step_us(substeps, steps: dict, repeats: int) -> dict:
                             slave.doStep(currentCommunicationPoint=j * h, communicationStepSize=h)
                             slave.getReal(outputs)
                     else:
-                        do_step, get_real, c = slave.fmi2DoStep, slave.fmi2GetReal, slave.component
+                        do_step, get_real = raw[m]
+                        c, nvr, bad = slave.component, len(outputs), 0
                         t0 = time.perf_counter()
                         for j in range(n):
-                            do_step(c, j * h, h, 1)
-                            get_real(c, vrs, len(outputs), values)
+                            bad |= do_step(c, j * h, h, 1)
+                            bad |= get_real(c, vrs, nvr, values)
+                        if bad:
+                            raise RuntimeError(f"the FMU (substeps={m}) returned an error")
                     times[(m, way)].append(1e6 * (time.perf_counter() - t0) / n)
             for m in substeps:
                 out[str(m)] = {way: summary(times[(m, way)]) for way in ("direct", "fmpy")}
