@@ -42,9 +42,9 @@ void eom_prepare(const double p[], double d[]);
 void eom_initialize(const double p[], const double d[], double x[]);
 int eom_lanes_paths(void);
 void eom_lanes_plan(long n, int threads, int path, long chunk, long plan[3]);
-int eom_lanes_run(long n, const double p[], const double d[], double x[], const double u[],
-                  long samples, const double T[], double xs[], int threads, int path,
-                  long chunk);
+int eom_lanes_run(long n, long stride, const double p[], const double d[], double x[],
+                  const double u[], long samples, const double T[], double xs[], int threads,
+                  int path, long chunk);
 """
 
 ISA = r"""
@@ -61,7 +61,9 @@ ISA = r"""
 #endif
 """
 
-# xs: (samples, n, 15) states at each sample before its update, or NULL.
+# p, d, x, u: element k of body i at [k * stride + i] (stride >= n; a multiple of 8 and 64-byte
+# aligned rows keep every vector load within one cache line); xs: (samples, n, 15) states at
+# each sample before its update, or NULL.
 DRIVER = r"""
 #include <stdlib.h>
 #include <string.h>
@@ -91,31 +93,33 @@ static eom_lanes_kernel kernel_of(int path)
 }
 
 /* body i alone through the scalar core: gather its columns, run, scatter the state */
-static void scalar_body(long i, long n, const double p[], const double d[], double x[],
-                        const double u[], long samples, const double T[], double xs[])
+static void scalar_body(long i, long n, long stride, const double p[], const double d[],
+                        double x[], const double u[], long samples, const double T[],
+                        double xs[])
 {
     double pi[EOM_N_PARAMETERS], di[EOM_N_DERIVED > 0 ? EOM_N_DERIVED : 1], xi[EOM_N_STATES],
            ui[EOM_N_INPUTS], next[EOM_N_STATES];
     long j;
     int k;
-    for (k = 0; k < EOM_N_PARAMETERS; ++k) pi[k] = p[k * n + i];
-    for (k = 0; k < EOM_N_DERIVED; ++k) di[k] = d[k * n + i];
-    for (k = 0; k < EOM_N_STATES; ++k) xi[k] = x[k * n + i];
-    for (k = 0; k < EOM_N_INPUTS; ++k) ui[k] = u[k * n + i];
+    for (k = 0; k < EOM_N_PARAMETERS; ++k) pi[k] = p[k * stride + i];
+    for (k = 0; k < EOM_N_DERIVED; ++k) di[k] = d[k * stride + i];
+    for (k = 0; k < EOM_N_STATES; ++k) xi[k] = x[k * stride + i];
+    for (k = 0; k < EOM_N_INPUTS; ++k) ui[k] = u[k * stride + i];
     for (j = 0; j < samples; ++j) {
         if (xs) memcpy(xs + (j * n + i) * EOM_N_STATES, xi, sizeof xi);
         eom_update(pi, di, xi, ui, T[j], next);
         memcpy(xi, next, sizeof xi);
     }
-    for (k = 0; k < EOM_N_STATES; ++k) x[k * n + i] = xi[k];
+    for (k = 0; k < EOM_N_STATES; ++k) x[k * stride + i] = xi[k];
 }
 
 /* plan = {path, bodies per chunk, threads} of a run of n bodies.
    path: -1 the widest this CPU has, AVX-512 or AVX2 (the scalar core below %(scalar_below)d bodies,
    and without AVX2: two SSE2 lanes are slower than the scalar core), else one of
    eom_lanes_paths(); chunk: bodies per chunk, 0 for the default (the bodies shared out evenly
-   over the threads, a multiple of 8, at most %(max_chunk)d a chunk); threads: at most one per
-   chunk (per body on the scalar path). */
+   over the threads, a multiple of 8, at most %(max_chunk)d a chunk, or for few bodies the size
+   that balances the threads best); threads: at most one per chunk (per body on the scalar
+   path). */
 void eom_lanes_plan(long n, int threads, int path, long chunk, long plan[3])
 {
     long chunks;
@@ -130,6 +134,24 @@ void eom_lanes_plan(long n, int threads, int path, long chunk, long plan[3])
         chunk = (n + threads - 1) / threads;
         chunk = (chunk + 7) / 8 * 8;
         if (chunk > %(max_chunk)d) chunk = %(max_chunk)d;
+        if (n <= 8L * threads * %(max_chunk)d) {
+            /* few chunks: the multiple of 8 (up to twice the usual) whose chunks, each to the
+               least loaded thread as the dynamic schedule hands them out, finish first */
+            long best = -1, c, t;
+            for (c = 8; c <= 2 * %(max_chunk)d; c += 8) {
+                long load[64] = {0}, done = 0, worst = 0, nt = threads < 64 ? threads : 64;
+                for (done = 0; done < n; done += c) {
+                    long low = 0;
+                    for (t = 1; t < nt; ++t) if (load[t] < load[low]) low = t;
+                    load[low] += n - done < c ? n - done : c;
+                }
+                for (t = 0; t < nt; ++t) if (load[t] > worst) worst = load[t];
+                if (best < 0 || worst < best || (worst == best && c > chunk)) {
+                    best = worst;
+                    chunk = c;
+                }
+            }
+        }
     }
     chunks = (n + chunk - 1) / chunk;
     plan[0] = path;
@@ -138,9 +160,9 @@ void eom_lanes_plan(long n, int threads, int path, long chunk, long plan[3])
 }
 
 /* returns 0, 1 (no scratch memory) or 2 (the path does not run on this CPU) */
-int eom_lanes_run(long n, const double p[], const double d[], double x[], const double u[],
-                  long samples, const double T[], double xs[], int threads, int path,
-                  long chunk)
+int eom_lanes_run(long n, long stride, const double p[], const double d[], double x[],
+                  const double u[], long samples, const double T[], double xs[], int threads,
+                  int path, long chunk)
 {
     long chunks, c, plan[3];
     int failed = 0;
@@ -152,7 +174,7 @@ int eom_lanes_run(long n, const double p[], const double d[], double x[], const 
     if (path < 0 || path > 3 || !(eom_lanes_paths() & 1 << path)) return 2;
     if (path == 0) {
         #pragma omp parallel for schedule(static) num_threads(threads)
-        for (c = 0; c < n; ++c) scalar_body(c, n, p, d, x, u, samples, T, xs);
+        for (c = 0; c < n; ++c) scalar_body(c, n, stride, p, d, x, u, samples, T, xs);
         return 0;
     }
     kernel = kernel_of(path);
@@ -171,8 +193,8 @@ int eom_lanes_run(long n, const double p[], const double d[], double x[], const 
             if (xs)
                 for (i = 0; i < m; ++i)
                     for (k = 0; k < EOM_N_STATES; ++k)
-                        xs[(j * n + c0 + i) * EOM_N_STATES + k] = x[k * n + c0 + i];
-            kernel(m, n, p + c0, d + c0, x + c0, u + c0, T[j], x + c0, scratch);
+                        xs[(j * n + c0 + i) * EOM_N_STATES + k] = x[k * stride + c0 + i];
+            kernel(m, stride, p + c0, d + c0, x + c0, u + c0, T[j], x + c0, scratch);
         }
         free(scratch);
     }
@@ -214,6 +236,14 @@ def available_paths() -> dict:
     return {k: v for k, v in PATHS.items() if have & 1 << k}
 
 
+def _soa(rows: int, n: int) -> np.ndarray:
+    """A zeroed (rows, stride) array, stride = n rounded up to 8, 64-byte aligned."""
+    stride = -(-n // 8) * 8
+    buf = np.zeros(rows * stride + 8)
+    start = (-buf.ctypes.data % 64) // 8
+    return buf[start:start + rows * stride].reshape(rows, stride)
+
+
 class Batch:
     """N bodies, one configuration each (a list of configs by variable name, or one config
     and n), started at their initial states."""
@@ -229,7 +259,8 @@ class Batch:
             records = np.array([parameter_record(c) for c in configs])
         self.ffi, self.lib = library()
         self.n = len(records)
-        self.p = np.ascontiguousarray(records.T)  # (parameters, n)
+        self.p = _soa(records.shape[1], self.n)  # (parameters, stride): body i in column i
+        self.p[:, :self.n] = records.T
         loop = [PARAMETER_SCALARS.index(n) for n in ("substeps", "sample_time")]
         keys = [tuple(r[loop]) for r in records]
         self.groups = [np.flatnonzero([k == key for k in keys]) for key in dict.fromkeys(keys)]
@@ -237,8 +268,8 @@ class Batch:
 
     def reset(self):
         nd = self.lib.EOM_N_DERIVED
-        self.d = np.empty((max(nd, 1), self.n))
-        self.x = np.empty((N_STATES, self.n))
+        self.d = _soa(max(nd, 1), self.n)
+        self.x = _soa(N_STATES, self.n)
         for i in range(self.n):
             p, d, x = self.p[:, i].copy(), np.empty(max(nd, 1)), np.empty(N_STATES)
             self.lib.eom_prepare(self._buf(p), self._buf(d))
@@ -248,7 +279,7 @@ class Batch:
     @property
     def states(self) -> np.ndarray:
         """(n, 15) current states."""
-        return self.x.T.copy()
+        return self.x[:, :self.n].T.copy()
 
     def run(self, T, u=None, states=True, threads: int | None = None, path: int = AUTO,
             chunk: int = 0):
@@ -264,18 +295,25 @@ class Batch:
         threads = threads or os.cpu_count() or 1
         for idx in self.groups:
             whole = len(idx) == self.n
-            p, d, x, ug = (np.ascontiguousarray(a if whole else a[:, idx])
-                           for a in (self.p, self.d, self.x, u))
+            if whole:
+                p, d, x = self.p, self.d, self.x
+            else:
+                p, d, x = (_soa(a.shape[0], len(idx)) for a in (self.p, self.d, self.x))
+                for mine, a in ((p, self.p), (d, self.d), (x, self.x)):
+                    mine[:, :len(idx)] = a[:, idx]
+            ug = _soa(N_INPUTS, len(idx))
+            ug[:, :len(idx)] = u[:, idx]
             xs = np.empty((len(T), len(idx), N_STATES)) if states else None
-            failed = self.lib.eom_lanes_run(len(idx), self._buf(p), self._buf(d), self._buf(x),
-                                            self._buf(ug), len(T), self._buf(T),
+            failed = self.lib.eom_lanes_run(len(idx), p.shape[1], self._buf(p), self._buf(d),
+                                            self._buf(x), self._buf(ug), len(T), self._buf(T),
                                             self._buf(xs), threads, path, chunk)
             if failed == 2:
                 raise ValueError(f"path {path} does not run on this CPU "
                                  f"(available: {available_paths()})")
             if failed:
                 raise MemoryError("the batch runner could not allocate its scratch memory")
-            self.x[:, idx] = x
+            if not whole:
+                self.x[:, idx] = x[:, :len(idx)]
             if states:
                 out[:, idx, :] = xs
         return out
