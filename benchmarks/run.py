@@ -69,8 +69,12 @@ def core_figures(passes: bool, reps: int, rates: dict) -> dict:
     c["folded_bound_ratio"] = _over(c["folded_derivative_ns"], fbound["ns"])
     if mixes:
         c["substep_mix"] = mixes["eom_update"]
-        c["substep_bound"] = ccore.bound_ns(mixes["eom_update"], rates)
-        c["substep_bound_ratio"] = _over(c["substep_ns"], c["substep_bound"]["ns"])
+    else:
+        # without valgrind: four derivatives' static mix (the stage sums left out)
+        c["substep_mix"] = {k: 4 * v for k, v in mix.items()}
+        c["substep_mix"]["element_ops"] = dict(c["substep_mix"])
+    c["substep_bound"] = ccore.bound_ns(c["substep_mix"], rates)
+    c["substep_bound_ratio"] = _over(c["substep_ns"], c["substep_bound"]["ns"])
     return c
 
 
