@@ -6,7 +6,10 @@ each straight-line run of the kernel becomes one loop over the bodies that the c
 vectorise (``#pragma omp simd``). A local read only in the run that assigns it stays a scalar
 of the lane loop; one that crosses a loop boundary lives in scratch, one slot per body. Loop
 counts must be the same for every body: they are read from body 0. Vector lanes perform the
-same IEEE operations as scalar code, so every body gets the doubles of eom_update.
+same IEEE operations as scalar code, so every body gets the doubles of eom_update. Selects
+evaluate both arms (no side effects) and pick one by bit masks, and/or of comparisons print as
+& and |, so no lane loop keeps a branch the vectoriser would have to if-convert; the kernel
+can be rendered under several names to compile it for several instruction sets.
 """
 from __future__ import annotations
 
@@ -22,6 +25,8 @@ class LanesPrinter(CPrinter):
     def __init__(self, module, shared: set, masked: bool = False):
         super().__init__(module)
         self.masked = masked
+        if masked:
+            self.natives = dict(self.natives, min="eom_lanes_min_m", max="eom_lanes_max_m")
         self.shared = shared  # locals kept in scratch, one slot per body
         self.lane = "i"
 
@@ -35,8 +40,9 @@ class LanesPrinter(CPrinter):
         return f"{ref.array}[{ref.index} * stride + {self.lane}]"
 
     def select(self, cond: str, a: str, b: str) -> str:
-        # both arms as arguments: evaluated unconditionally (they have no side effects) and
-        # chosen by bit masks, so the lane loop has no control flow to if-convert
+        # both arms as arguments: evaluated unconditionally (they have no side effects), then
+        # chosen by bit masks (or, masked, by a conditional that becomes a masked blend), so
+        # the lane loop has no control flow left to if-convert
         return f"eom_lanes_{'choose' if self.masked else 'select'}({cond}, {a}, {b})"
 
     def logic(self, op: str, args: list) -> str:
@@ -85,8 +91,6 @@ def render(module: ir.Module, name: str = "eom_update_lanes", preamble: bool = T
     # scratch, one slot per body
     shared = sorted(place.name for place in placements(k.body).values() if not place.one_run)
     p = LanesPrinter(module, set(shared), masked)
-    if masked:
-        p.natives = dict(p.natives, min="eom_lanes_min_m", max="eom_lanes_max_m")
     arrays = {a.name: a for a in k.arrays}
     p._arrays = arrays
     lines = []
@@ -112,7 +116,8 @@ def render(module: ir.Module, name: str = "eom_update_lanes", preamble: bool = T
             lines.append(pad + "}")
 
     emit(k.body, 1)
-    pointers = "\n".join(f"    double *{CPrinter.var(p, n)} = EOM_LANES_ALIGNED(scratch_ + {j} * pitch);"
+    pointers = "\n".join(f"    double *{CPrinter.var(p, n)} = "
+                         f"EOM_LANES_ALIGNED(scratch_ + {j} * pitch);"
                          for j, n in enumerate(shared))
     if ir.calls_in(k.body):
         raise ValueError("the lanes update calls functions; only natives are printed here")
@@ -130,6 +135,7 @@ def render(module: ir.Module, name: str = "eom_update_lanes", preamble: bool = T
 #endif
 /* a select without control flow: the bits of a or of b, so the vectoriser needs neither
    masked loads nor to speculate an operation an earlier pass moved into a branch */
+typedef char eom_lanes_double_is_64_bits[sizeof(double) == sizeof(unsigned long long) ? 1 : -1];
 static inline double eom_lanes_select(int c, double a, double b)
 {{
     union {{ double d; unsigned long long u; }} x, y;
