@@ -4,8 +4,16 @@ Each body has its own parameter record, derived constants, state and constant in
 element-major (element k of body i at [k, i]) so that generators/targets/c/lanes.py's kernel
 advances a chunk of bodies with vector instructions; chunks are split over threads (OpenMP).
 Bodies that share substeps and sample_time run together (the loop counts are per chunk).
-Vector lanes perform the scalar code's IEEE operations, so every body gets the doubles of a
-separate ``Core`` run.
+Vector lanes perform the scalar code's IEEE operations (no FMA contraction, no fast-math), so
+every body gets the doubles of a separate ``Core`` run.
+
+Dispatch at run time: the lanes kernel is compiled into one library for several instruction
+sets (x86-64 baseline SSE2, AVX2 and AVX-512 with 512-bit vectors preferred, each by a GCC
+target pragma) and the widest one the CPU supports (``__builtin_cpu_supports``) runs; fewer
+than SCALAR_BELOW bodies, or a CPU without AVX2, run the scalar eom_update body by body,
+which is faster there (the SSE2 lanes stay selectable, for the tests). One
+library serves every machine the build directory is shared with, and the tests can run every
+path the CPU has.
 """
 from __future__ import annotations
 
@@ -19,29 +27,164 @@ from generators.model.variables import PARAMETER_SCALARS, default_config
 from generators.targets.c import lanes
 from pyfmi_wrap.core import N_INPUTS, N_STATES, compile_library, parameter_record
 
-CHUNK = 128  # bodies per vector chunk: scratch of a chunk stays in the L2 cache
+MAX_CHUNK = 16     # bodies per vector chunk at most: its scratch and records stay in L1,
+                   # and the dynamic schedule evens out the threads' shares
+SCALAR_BELOW = 4   # fewer bodies than this: the scalar eom_update, body by body
+
+# path numbers of eom_lanes_run (AUTO: the widest the CPU has, scalar below SCALAR_BELOW)
+AUTO, SCALAR, SSE2, AVX2, AVX512 = -1, 0, 1, 2, 3
+PATHS = {SCALAR: "scalar eom_update", SSE2: "lanes x86-64 (SSE2, 2 doubles)",
+         AVX2: "lanes AVX2 (4 doubles)", AVX512: "lanes AVX-512 (8 doubles)"}
 
 BATCH_CDEF = """
 #define EOM_N_DERIVED ...
 void eom_prepare(const double p[], double d[]);
 void eom_initialize(const double p[], const double d[], double x[]);
-int eom_lanes_run(long n, const double p[], const double d[], double x[], const double u[],
-                  long samples, const double T[], double xs[], int threads);
+int eom_lanes_paths(void);
+void eom_lanes_plan(long n, int threads, int path, long chunk, long plan[3]);
+int eom_lanes_run(long n, long stride, const double p[], const double d[], double x[],
+                  const double u[], long samples, const double T[], double xs[], int threads,
+                  int path, long chunk);
 """
 
-# xs: (samples, n, 15) states at each sample before its update, or NULL.
+ISA = r"""
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define EOM_LANES_X86 1
+#pragma GCC push_options
+#pragma GCC target("arch=x86-64-v3")
+%(avx2)s
+#pragma GCC pop_options
+#pragma GCC push_options
+#pragma GCC target("arch=x86-64-v4,prefer-vector-width=512")
+%(avx512)s
+#pragma GCC pop_options
+#endif
+"""
+
+# p, d, x, u: element k of body i at [k * stride + i] (stride >= n; a multiple of 8 and 64-byte
+# aligned rows keep every vector load within one cache line); xs: (samples, n, 15) states at
+# each sample before its update, or NULL.
 DRIVER = r"""
 #include <stdlib.h>
-int eom_lanes_run(long n, const double p[], const double d[], double x[], const double u[],
-                  long samples, const double T[], double xs[], int threads)
+#include <string.h>
+typedef void (*eom_lanes_kernel)(long, long, const double *, const double *, const double *,
+                                 const double *, double, double *, double *);
+
+/* bit k set: path k runs on this CPU */
+int eom_lanes_paths(void)
 {
-    long chunks = (n + %(chunk)d - 1) / %(chunk)d, c;
+    int paths = 1 << 0 | 1 << 1;
+#ifdef EOM_LANES_X86
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("x86-64-v3")) paths |= 1 << 2;
+    if (__builtin_cpu_supports("x86-64-v4")) paths |= 1 << 3;
+#endif
+    return paths;
+}
+
+static eom_lanes_kernel kernel_of(int path)
+{
+#ifdef EOM_LANES_X86
+    if (path == 3) return eom_update_lanes_avx512;
+    if (path == 2) return eom_update_lanes_avx2;
+#endif
+    (void)path;
+    return eom_update_lanes_generic;
+}
+
+/* body i alone through the scalar core: gather its columns, run, scatter the state */
+static void scalar_body(long i, long n, long stride, const double p[], const double d[],
+                        double x[], const double u[], long samples, const double T[],
+                        double xs[])
+{
+    double pi[EOM_N_PARAMETERS], di[EOM_N_DERIVED > 0 ? EOM_N_DERIVED : 1], xi[EOM_N_STATES],
+           ui[EOM_N_INPUTS], next[EOM_N_STATES];
+    long j;
+    int k;
+    for (k = 0; k < EOM_N_PARAMETERS; ++k) pi[k] = p[k * stride + i];
+    for (k = 0; k < EOM_N_DERIVED; ++k) di[k] = d[k * stride + i];
+    for (k = 0; k < EOM_N_STATES; ++k) xi[k] = x[k * stride + i];
+    for (k = 0; k < EOM_N_INPUTS; ++k) ui[k] = u[k * stride + i];
+    for (j = 0; j < samples; ++j) {
+        if (xs) memcpy(xs + (j * n + i) * EOM_N_STATES, xi, sizeof xi);
+        eom_update(pi, di, xi, ui, T[j], next);
+        memcpy(xi, next, sizeof xi);
+    }
+    for (k = 0; k < EOM_N_STATES; ++k) x[k * stride + i] = xi[k];
+}
+
+/* plan = {path, bodies per chunk, threads} of a run of n bodies.
+   path: -1 the widest this CPU has, AVX-512 or AVX2 (the scalar core below %(scalar_below)d bodies,
+   and without AVX2: two SSE2 lanes are slower than the scalar core), else one of
+   eom_lanes_paths(); chunk: bodies per chunk, 0 for the default (the bodies shared out evenly
+   over the threads, a multiple of 8, at most %(max_chunk)d a chunk, or for few bodies the size
+   that balances the threads best); threads: at most one per chunk (per body on the scalar
+   path). */
+void eom_lanes_plan(long n, int threads, int path, long chunk, long plan[3])
+{
+    long chunks;
+    if (threads < 1) threads = 1;
+    if (path < 0) {
+        int have = eom_lanes_paths();
+        path = n < %(scalar_below)d ? 0 : have & 1 << 3 ? 3 : have & 1 << 2 ? 2 : 0;
+    }
+    if (path == 0) {
+        chunk = 1;
+    } else if (chunk <= 0) {
+        chunk = (n + threads - 1) / threads;
+        chunk = (chunk + 7) / 8 * 8;
+        if (chunk > %(max_chunk)d) chunk = %(max_chunk)d;
+        if (n <= 8L * threads * %(max_chunk)d) {
+            /* few chunks: the multiple of 8 (up to twice the usual) whose chunks, each to the
+               least loaded thread as the dynamic schedule hands them out, finish first */
+            long best = -1, c, t;
+            for (c = 8; c <= 2 * %(max_chunk)d; c += 8) {
+                long load[64] = {0}, done = 0, worst = 0, nt = threads < 64 ? threads : 64;
+                for (done = 0; done < n; done += c) {
+                    long low = 0;
+                    for (t = 1; t < nt; ++t) if (load[t] < load[low]) low = t;
+                    load[low] += n - done < c ? n - done : c;
+                }
+                for (t = 0; t < nt; ++t) if (load[t] > worst) worst = load[t];
+                if (best < 0 || worst < best || (worst == best && c > chunk)) {
+                    best = worst;
+                    chunk = c;
+                }
+            }
+        }
+    }
+    chunks = (n + chunk - 1) / chunk;
+    plan[0] = path;
+    plan[1] = chunk;
+    plan[2] = threads > chunks ? chunks : threads;
+}
+
+/* returns 0, 1 (no scratch memory) or 2 (the path does not run on this CPU) */
+int eom_lanes_run(long n, long stride, const double p[], const double d[], double x[],
+                  const double u[], long samples, const double T[], double xs[], int threads,
+                  int path, long chunk)
+{
+    long chunks, c, plan[3];
     int failed = 0;
+    eom_lanes_kernel kernel;
+    eom_lanes_plan(n, threads, path, chunk, plan);
+    path = (int)plan[0];
+    chunk = plan[1];
+    threads = (int)plan[2];
+    if (path < 0 || path > 3 || !(eom_lanes_paths() & 1 << path)) return 2;
+    if (path == 0) {
+        #pragma omp parallel for schedule(static) num_threads(threads)
+        for (c = 0; c < n; ++c) scalar_body(c, n, stride, p, d, x, u, samples, T, xs);
+        return 0;
+    }
+    kernel = kernel_of(path);
+    chunks = (n + chunk - 1) / chunk;
     #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
     for (c = 0; c < chunks; ++c) {
-        long c0 = c * %(chunk)d, m = n - c0 < %(chunk)d ? n - c0 : %(chunk)d, j, i;
+        long c0 = c * chunk, m = n - c0 < chunk ? n - c0 : chunk, j, i;
         int k;
-        double *scratch = malloc(sizeof(double) * (EOM_LANES_SCRATCH > 0 ? EOM_LANES_SCRATCH : 1) * m);
+        double *scratch = aligned_alloc(64, sizeof(double) * 8 *
+            ((EOM_LANES_SCRATCH > 0 ? EOM_LANES_SCRATCH : 1) * EOM_LANES_PITCH(m) / 8));
         if (!scratch) {
             failed = 1;
             continue;
@@ -50,8 +193,8 @@ int eom_lanes_run(long n, const double p[], const double d[], double x[], const 
             if (xs)
                 for (i = 0; i < m; ++i)
                     for (k = 0; k < EOM_N_STATES; ++k)
-                        xs[(j * n + c0 + i) * EOM_N_STATES + k] = x[k * n + c0 + i];
-            eom_update_lanes(m, n, p + c0, d + c0, x + c0, u + c0, T[j], x + c0, scratch);
+                        xs[(j * n + c0 + i) * EOM_N_STATES + k] = x[k * stride + c0 + i];
+            kernel(m, stride, p + c0, d + c0, x + c0, u + c0, T[j], x + c0, scratch);
         }
         free(scratch);
     }
@@ -60,13 +203,45 @@ int eom_lanes_run(long n, const double p[], const double d[], double x[], const 
 """
 
 
+def source() -> str:
+    """The C source of the batch library (the generated core is compiled with it)."""
+    m = build_module(default_config(), folded=False)
+    generic, _ = lanes.render(m, "eom_update_lanes_generic")
+    variants = {isa: lanes.render(m, f"eom_update_lanes_{isa}", preamble=False,
+                                  masked=isa == "avx512")[0] for isa in ("avx2", "avx512")}
+    return ("#include <math.h>\n#include \"eom_core.h\"\n" + generic
+            + ISA % variants
+            + DRIVER % {"max_chunk": MAX_CHUNK, "scalar_below": SCALAR_BELOW})
+
+
 @lru_cache(maxsize=None)
 def library():
-    """(ffi, lib) of the core with the lanes kernel and its driver."""
-    kernel, _ = lanes.render(build_module(default_config(), folded=False))
-    source = "#include <math.h>\n#include \"eom_core.h\"\n" + kernel + DRIVER % {"chunk": CHUNK}
-    return compile_library("batch", source, BATCH_CDEF,
-                           ("-fopenmp", "-O3", "-march=native", "-fno-math-errno"))
+    """(ffi, lib) of the core with the lanes kernels and their driver."""
+    return compile_library("batch", source(), BATCH_CDEF, ("-fopenmp", "-O3", "-fno-math-errno"))
+
+
+def plan(n: int, threads: int | None = None, path: int = AUTO, chunk: int = 0) -> dict:
+    """How a run of n bodies goes: its path, bodies per chunk and threads."""
+    lib = library()[1]
+    out = np.zeros(3, dtype=np.int64)
+    lib.eom_lanes_plan(n, threads or os.cpu_count() or 1, path, chunk,
+                       library()[0].from_buffer("long[]", out))
+    return {"path": int(out[0]), "chunk": int(out[1]), "threads": int(out[2]),
+            "lanes": {SCALAR: 1, SSE2: 2, AVX2: 4, AVX512: 8}[int(out[0])]}
+
+
+def available_paths() -> dict:
+    """{path number: description} of the paths this CPU runs."""
+    have = library()[1].eom_lanes_paths()
+    return {k: v for k, v in PATHS.items() if have & 1 << k}
+
+
+def _soa(rows: int, n: int) -> np.ndarray:
+    """A zeroed (rows, stride) array, stride = n rounded up to 8, 64-byte aligned."""
+    stride = -(-n // 8) * 8
+    buf = np.zeros(rows * stride + 8)
+    start = (-buf.ctypes.data % 64) // 8
+    return buf[start:start + rows * stride].reshape(rows, stride)
 
 
 class Batch:
@@ -84,7 +259,8 @@ class Batch:
             records = np.array([parameter_record(c) for c in configs])
         self.ffi, self.lib = library()
         self.n = len(records)
-        self.p = np.ascontiguousarray(records.T)  # (parameters, n)
+        self.p = _soa(records.shape[1], self.n)  # (parameters, stride): body i in column i
+        self.p[:, :self.n] = records.T
         loop = [PARAMETER_SCALARS.index(n) for n in ("substeps", "sample_time")]
         keys = [tuple(r[loop]) for r in records]
         self.groups = [np.flatnonzero([k == key for k in keys]) for key in dict.fromkeys(keys)]
@@ -92,8 +268,8 @@ class Batch:
 
     def reset(self):
         nd = self.lib.EOM_N_DERIVED
-        self.d = np.empty((max(nd, 1), self.n))
-        self.x = np.empty((N_STATES, self.n))
+        self.d = _soa(max(nd, 1), self.n)
+        self.x = _soa(N_STATES, self.n)
         for i in range(self.n):
             p, d, x = self.p[:, i].copy(), np.empty(max(nd, 1)), np.empty(N_STATES)
             self.lib.eom_prepare(self._buf(p), self._buf(d))
@@ -103,10 +279,13 @@ class Batch:
     @property
     def states(self) -> np.ndarray:
         """(n, 15) current states."""
-        return self.x.T.copy()
+        return self.x[:, :self.n].T.copy()
 
-    def run(self, T, u=None, states=True, threads: int | None = None):
+    def run(self, T, u=None, states=True, threads: int | None = None, path: int = AUTO,
+            chunk: int = 0):
         """Advance every body by len(T) samples with its inputs held: u (7,) or (n, 7).
+        path: AUTO, or one of available_paths() (SCALAR, SSE2, AVX2, AVX512); chunk: bodies
+        per vector chunk (0: by body count and threads).
 
         Returns (len(T), n, 15) states before each sample's update (as Core.run), or None."""
         T = np.ascontiguousarray(np.atleast_1d(T), dtype=float)
@@ -116,15 +295,25 @@ class Batch:
         threads = threads or os.cpu_count() or 1
         for idx in self.groups:
             whole = len(idx) == self.n
-            p, d, x, ug = (np.ascontiguousarray(a if whole else a[:, idx])
-                           for a in (self.p, self.d, self.x, u))
+            if whole:
+                p, d, x = self.p, self.d, self.x
+            else:
+                p, d, x = (_soa(a.shape[0], len(idx)) for a in (self.p, self.d, self.x))
+                for mine, a in ((p, self.p), (d, self.d), (x, self.x)):
+                    mine[:, :len(idx)] = a[:, idx]
+            ug = _soa(N_INPUTS, len(idx))
+            ug[:, :len(idx)] = u[:, idx]
             xs = np.empty((len(T), len(idx), N_STATES)) if states else None
-            failed = self.lib.eom_lanes_run(len(idx), self._buf(p), self._buf(d), self._buf(x),
-                                            self._buf(ug), len(T), self._buf(T),
-                                            self._buf(xs), threads)
+            failed = self.lib.eom_lanes_run(len(idx), p.shape[1], self._buf(p), self._buf(d),
+                                            self._buf(x), self._buf(ug), len(T), self._buf(T),
+                                            self._buf(xs), threads, path, chunk)
+            if failed == 2:
+                raise ValueError(f"path {path} does not run on this CPU "
+                                 f"(available: {available_paths()})")
             if failed:
                 raise MemoryError("the batch runner could not allocate its scratch memory")
-            self.x[:, idx] = x
+            if not whole:
+                self.x[:, idx] = x[:, :len(idx)]
             if states:
                 out[:, idx, :] = xs
         return out
