@@ -10,6 +10,7 @@ import numpy as np
 from benchmarks.numpy_rk4 import NumpyRK4
 from benchmarks.stats import interleaved, ratio, scaled
 from generators.generate import BUILD, generate
+from generators.pipeline import build_module
 from generators.model import config as configs
 from pyfmi_wrap.core import Core, compile_library, parameter_record
 from tests.reference import Body
@@ -27,8 +28,7 @@ SAMPLE = 0.1  # s: the C core's sample; its substeps are what the accuracy searc
 
 def python_target(values: dict):
     """The generated Python target (folded) as a module."""
-    config, _ = configs.complete(values)
-    folder = generate("python", config, BUILD / "benchmarks" / "python-target")
+    folder = generate("python", build_module(values), BUILD / "benchmarks" / "python-target")
     spec = importlib.util.spec_from_file_location("eom6dof_bench_block",
                                                   folder / "eom6dof_block.py")
     module = importlib.util.module_from_spec(spec)
