@@ -3,12 +3,19 @@
 The IR's Functions become ``function real``; the outputs and update kernels are inlined into the
 one clocked process (Verilog functions cannot take arrays), their array elements printed as
 scalars ``x_3``, ``u_0``, ``y_12``, ``x_next_4``.
+
+One operation per statement: every operand that is not a variable or a constant is first
+assigned to a temporary (``op1 = k * u_6; y_2 = op1 * x_3;``). Verilator reassociates nested real
+products whatever the parentheses (``(k * u_6) * x_3`` becomes ``k * (u_6 * x_3)`` in its C++,
+even at -O0), which changes the doubles; a named temporary it evaluates as written. The
+temporaries of one statement are op1, op2, ...; the next statement reuses them.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 from generators import ir
+from generators.ir.lower import names
 from generators.targets.printer import Printer, environment
 from generators.targets import hdl_ports as interface
 from generators.targets.target import Target
@@ -47,6 +54,97 @@ class VerilogPrinter(Printer):
     def loop_close(self):
         return "end"
 
+    # ------------------------------------------------------------ one operation per statement
+    temporary_prefix = "op"
+
+    def operand(self, e, pre: list) -> str:
+        """An operand as a variable, a constant or a negated one; anything else becomes the
+        next temporary of the statement, its operation appended to pre."""
+        if isinstance(e, ir.Leaf) or (isinstance(e, ir.Neg) and isinstance(e.operand, ir.Leaf)):
+            return self._expr(e)[0]
+        text = self.operation(e, pre)
+        name = self._fresh()
+        pre.append((name, text))
+        return name
+
+    def operation(self, e, pre: list) -> str:
+        """e as one operation on operands (its nested operations appended to pre)."""
+        if isinstance(e, ir.Leaf):
+            return self._expr(e)[0]
+        if isinstance(e, ir.BinOp):
+            return self.binop(e.op, self.operand(e.left, pre), self.operand(e.right, pre))
+        if isinstance(e, ir.Neg):
+            a = self.operand(e.operand, pre)
+            return self.negate(f"({a})" if a.startswith("-") else a)
+        if isinstance(e, ir.Call):
+            return self.call(e.func, [self.operand(a, pre) for a in e.args])
+        if isinstance(e, ir.Compare):
+            return (f"{self.operand(e.left, pre)} {self.comparison[e.op]} "
+                    f"{self.operand(e.right, pre)}")
+        if isinstance(e, ir.Logic):
+            return self.logic(e.op, [f"({self.operation(o, pre)})" for o in e.operands])
+        if isinstance(e, ir.Select):
+            # both branches are computed (a real division by zero does not stop a Verilog
+            # simulator); the chosen one is the value, as written
+            return self.select(self.operation(e.cond, pre), self.operand(e.if_true, pre),
+                               self.operand(e.if_false, pre))
+        raise TypeError(f"{type(self).__name__} cannot print {type(e).__name__}")
+
+    def split(self, e, level: int) -> tuple:
+        """(lines computing e's nested operations, e as one operation)."""
+        pre = []
+        self._fresh = names(self.temporary_prefix, self._taken)
+        text = self.operation(e, pre)
+        pad = self.indent * level
+        for name, _ in pre:
+            if name not in self._temporaries:
+                self._temporaries.append(name)
+        return [pad + self.assign(n, v) for n, v in pre], text
+
+    def print_Assign(self, s, level):
+        lines, value = self.split(s.expr, level)
+        return lines + [self.indent * level + self.assign(self.target(s.target), value)]
+
+    def print_If(self, s, level):
+        lines, cond = self.split(s.cond, level)
+        opening, otherwise, closing = self.if_lines(cond)
+        pad = self.indent * level
+        lines += [pad + opening] + self.nested(s.then, level)
+        if s.otherwise:
+            lines += [pad + otherwise] + self.nested(s.otherwise, level)
+        return lines + [pad + closing]
+
+    def print_Loop(self, s, level):
+        lines, count = self.split(s.count, level)
+        pad = self.indent * level
+        lines += [pad + self.loop_open(count, self._depth)]
+        lines += self.nested(s.body, level, loop=True)
+        return lines + [pad + self.loop_close()]
+
+    def scope(self, taken) -> None:
+        """Start a scope (a function, or the clocked process): its temporaries avoid taken."""
+        self._taken = set(taken)
+        self._temporaries = []
+
+    def function(self, f: ir.Function) -> dict:
+        """Body (the result assigned to the function's name), variables of a Function."""
+        local = [self.var(v) for v in f.locals]
+        self.scope(local + list(f.params) + [self.function_name(f.name)]
+                   + self.loop_vars(f.body))
+        name = self.function_name(f.name)
+        body = self.lines(f.body + [ir.Assign(ir.Var(name), f.result)], [], 3)
+        interface.check_unique(local + self._temporaries + list(f.params) + [name])
+        return dict(body="\n".join(body), variables=local + self._temporaries)
+
+    def sample(self) -> dict:
+        """The outputs and update kernels' lines and their temporaries."""
+        self.scope(self.scope_names())
+        outputs, update = self.kernel("outputs"), self.kernel("update")
+        out = self.body(outputs.body, outputs.arrays, 3)
+        integrate = self.body(update.body, update.arrays, 3)
+        interface.check_unique(self.scope_names() + self._temporaries)
+        return dict(outputs=out, integrate=integrate, temporaries=self._temporaries)
+
     # ------------------------------------------------------------ what the template needs
     def kernel(self, name: str) -> ir.Kernel:
         return self.module.kernel(name)
@@ -66,12 +164,15 @@ class VerilogPrinter(Printer):
     def loop_vars(self, body: list) -> list:
         return [f"i{d}" for d in range(ir.loop_depth(body))]
 
-    def check_names(self):
+    def scope_names(self) -> list:
+        """Every name of the clocked process's scope but the temporaries."""
         arrays = [f"{a}_{i}" for a, n in array_sizes(self.module) for i in range(n)]
         ports = [p.name for group in interface.ports(self.module) for p in group]
-        interface.check_unique(arrays + ports + self.sample_locals()
-                               + self.loop_vars(self.kernel("update").body)
-                               + ["clk", "rst", "start", "done", "T_SAMPLE"])
+        return (arrays + ports + self.sample_locals() + self.loop_vars(self.kernel("update").body)
+                + ["clk", "rst", "start", "done", "T_SAMPLE", "DEBUG", "debug_fd", "debug_path"])
+
+    def check_names(self):
+        interface.check_unique(self.scope_names())
 
 
 def array_sizes(module) -> list:

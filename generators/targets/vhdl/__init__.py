@@ -104,7 +104,8 @@ class VhdlPrinter(Printer):
         arrays = [f"{a}_{i}" for a, n in array_sizes(self.module) for i in range(n)]
         ports = [p.name for group in interface.ports(self.module) for p in group]
         interface.check_unique(arrays + names + ports
-                               + ["clk", "rst", "start", "done", "T_SAMPLE", "sample"])
+                               + ["clk", "rst", "start", "done", "T_SAMPLE", "sample", "DEBUG",
+                                  "debug_file", "debug_line", "debug_open"])
         return dict(outputs=out_body, integrate=up_body, variables=names)
 
 
