@@ -22,7 +22,7 @@ from generators.pipeline import build_module
 from hdl_sim import runners
 from hdl_sim.quantise import to_codes
 from hdl_sim.testbench import sample_period, write_bench, write_samples
-from tests.scenarios import HDL_SCENARIOS, SMALL_TUMBLING
+from tests.scenarios import HDL_SCENARIOS, SMALL_EMPTYING, SMALL_TUMBLING
 
 RUNS = [(t, s) for t in targets.of_kind("hdl") for s in targets.load(t).simulators]
 WORK = BUILD / "test-hdl"
@@ -124,3 +124,66 @@ def test_an_earth_sized_planet_is_warned_about(tmp_path):
     from generators.targets.hdl_ports import saturation_warning
     from generators.model.config import complete
     assert saturation_warning(complete(HDL_SCENARIOS[0].config)[0]) is None
+
+
+@pytest.mark.parametrize("target,suffix", [("verilog", "v"), ("systemverilog", "sv")])
+def test_one_operation_per_statement(target, suffix):
+    """Verilator reassociates nested real products ((k * a) * b becomes k * (a * b) in its C++):
+    every assignment of the Verilog cores is one operation on variables and constants."""
+    import re
+    config, _ = configs.complete(SMALL_EMPTYING.config)
+    text = (generate(target, build_module(config), WORK / "ops" / target)
+            / f"eom_core.{suffix}").read_text()
+    assignments = re.findall(r"^\s+\w+ = (.*);$", text, re.M)
+    assert len(assignments) > 1000
+    nested = [a for a in assignments if len(re.findall(r" [-+*/] ", a)) > 1
+              or re.search(r"\([^()]* [-+*/] [^()]*\)", a)]
+    assert not nested, nested[:5]
+    assert "parameter integer DEBUG = 0" in text  # the debug dump is off by default
+
+
+def test_relative_out_runs(tmp_path):
+    """build.py testbench --run with a relative --out (the build folder was relative while the
+    simulators ran in it). The folder is test_matches_c's, so the builds are reused."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+    from tests.support import write_stimulus
+    config = tmp_path / "config.json"
+    config.write_text(json.dumps(SMALL_TUMBLING.config))
+    stimulus = write_stimulus(tmp_path / "stimulus.txt", SMALL_TUMBLING.rows(5))
+    cwd = WORK / "systemverilog"
+    cwd.mkdir(parents=True, exist_ok=True)
+    done = subprocess.run([sys.executable, str(Path(__file__).parent.parent / "build.py"),
+                           "testbench", "--target", "systemverilog", "--stimulus", str(stimulus),
+                           "--config", str(config), "--out", SMALL_TUMBLING.name, "--run"],
+                          cwd=cwd, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "iverilog: PASS, 5 samples" in done.stdout and "verilator: PASS, 5 samples" in \
+        done.stdout, done.stdout
+
+
+def test_a_simulator_that_cannot_run_says_why(tmp_path, monkeypatch, capsys):
+    from types import SimpleNamespace
+    from hdl_sim import testbench
+    from tests.support import write_stimulus
+    missing = runners.Build("iverilog", [str(tmp_path / "no-vvp")], tmp_path, 0.0)
+    samples = tmp_path / "samples.txt"
+    samples.write_text("0 0 " + " ".join(["0"] * 62) + "\n")
+    result = runners.run(missing, samples)
+    assert not result.passed and result.summary().startswith("iverilog: could not run: ")
+    assert "is not installed" in result.summary()
+
+    def not_installed(bench, simulator):
+        raise ValueError(f"{simulator} is not installed")
+    monkeypatch.setattr(runners, "build", not_installed)
+    stimulus = write_stimulus(tmp_path / "stimulus.txt", SMALL_TUMBLING.rows(2))
+    config = tmp_path / "config.json"
+    config.write_text(__import__("json").dumps(SMALL_TUMBLING.config))
+    args = SimpleNamespace(target="verilog", framework="native", stimulus=str(stimulus),
+                           stimulus_callable=None, samples=None, dut=[], toplevel=None,
+                           port_tolerance=[], simulator=[], waves=False, config=str(config),
+                           out=str(tmp_path / "tb"), tolerance=1, reset_at=[], run=True)
+    assert testbench.main(args) == 1
+    assert "iverilog: could not run: iverilog is not installed" in capsys.readouterr().out
