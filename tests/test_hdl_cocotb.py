@@ -92,3 +92,16 @@ def test_scoreboard_reports_port_and_element():
         f"{want[k] + 3} (3 LSB, tolerance 0)"]
     with pytest.raises(ValueError, match="no output port Nope"):
         Scoreboard(config, 0.01, port_tolerance={"Nope": 1})
+
+
+def test_an_undriven_output_is_reported(tmp_path):
+    """A DUT whose Vb is not driven (Z): the report names the sample and the port."""
+    folder = WORK / "undriven"
+    folder.mkdir(parents=True, exist_ok=True)
+    dut = wrong_dut(folder / "eom_undriven.v")
+    text = dut.read_text().replace("module eom_wrong", "module eom_undriven")
+    dut.write_text("\n".join(l for l in text.splitlines() if "assign Vb" not in l) + "\n")
+    bench = _bench("verilog", SMALL_EMPTYING, folder, dut=[dut], toplevel="eom_undriven")
+    result = cocotb_bench.run(bench, "icarus")
+    assert not result.passed and not result.error, result.summary()
+    assert result.first_mismatch.startswith("MISMATCH at sample 0: port Vb reads Z")
