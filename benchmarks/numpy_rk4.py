@@ -1,6 +1,6 @@
 """What a user would write in numpy: the equations of motion as matrix and vector operations,
 classical RK4 with the mass clamped after each substep. Written for the benchmark from the
-equations (docs/MATH.md's block), independent of the generator and of tests/reference.py."""
+equations (docs/model.md), independent of the generator and of tests/reference.py."""
 from __future__ import annotations
 
 import numpy as np

@@ -87,11 +87,10 @@ def test_bodies_with_different_substeps_and_sample_times(path):
 
 
 def test_a_path_the_cpu_lacks_is_refused():
-    missing = [p for p in PATHS if p not in available_paths()]
-    if not missing:
-        pytest.skip("this CPU runs every path")
-    with pytest.raises(ValueError):
-        Batch({}, n=3).run([0.01], path=missing[0])
+    """Every path this CPU lacks (none on an AVX-512 machine) and one that no CPU has."""
+    for path in [p for p in PATHS if p not in available_paths()] + [7]:
+        with pytest.raises(ValueError, match=f"path {path} does not run on this CPU"):
+            Batch({}, n=3).run([0.01], path=path)
 
 
 def test_no_fused_multiply_add_in_the_library():
