@@ -62,6 +62,11 @@ typedef struct {
     char *name;
     int logging[FMU_N_LOG_CATEGORIES];
     model_state s;
+    /* the outputs fmi2GetReal last computed and the record they were computed from: read
+       again with nothing changed (the record compared byte for byte), they are reused */
+    int outputs_cached;
+    model_state outputs_of;
+    double outputs[EOM_N_OUTPUTS];
 } instance;
 
 /* an FMU state handed out by fmi2GetFMUstate: the record and its CRC-32 */
@@ -491,8 +496,15 @@ fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[], s
                 initial = c->s;
                 if (!initial_state(c, &initial, "fmi2GetReal")) return fmi2Error;
                 s = &initial;
+                current_outputs(s, y);
+            } else if (c->outputs_cached && memcmp(&c->outputs_of, s, sizeof *s) == 0) {
+                memcpy(y, c->outputs, sizeof y);
+            } else {
+                current_outputs(s, y);
+                memcpy(c->outputs, y, sizeof y);
+                c->outputs_of = *s;
+                c->outputs_cached = 1;
             }
-            current_outputs(s, y);
             have_outputs = 1;
         }
         k = (int)(vr[i] - FMU_VR_FIRST_OUTPUT);

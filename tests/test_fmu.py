@@ -668,3 +668,18 @@ def test_fmus_of_different_configurations_have_different_guids():
                                                          "equatorial_radius": 20925646.325})}
     assert len(guids) == 3
     assert read_model_description(str(cached_fmu({}))).guid == fmu_guid(Configuration.of({}))
+
+
+def test_outputs_read_again_follow_every_input_change(default):
+    """fmi2GetReal reuses its last outputs only while nothing changed: Ab follows F at once."""
+    s = Slave(default).start()
+    s.fmu.doStep(0.0, 0.01)
+    ab = [VR["Ab[1]"], VR["Ab[2]"], VR["Ab[3]"]]
+    first = s.fmu.getReal(ab)
+    assert s.fmu.getReal(ab) == first
+    s.fmu.setReal([VR["F[1]"]], [3.0])  # a = F/m: Ab[1] grows by 3/m
+    pushed = s.fmu.getReal(ab)
+    assert pushed[0] != first[0] and pushed[1:] == first[1:]
+    s.fmu.setReal([VR["F[1]"]], [0.0])
+    assert s.fmu.getReal(ab) == first
+    s.free()
