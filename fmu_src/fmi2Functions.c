@@ -1073,6 +1073,12 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real tc, fmi2Real h,
         goto refused;
     s.time = end;
     c->s = s;
+    /* they are what fmi2GetReal reads next, unless the outputs are held between hits */
+    c->outputs_cached = !(s.holding != 0.0 && !at_hit(&s));
+    if (c->outputs_cached) {
+        memcpy(c->outputs, y, sizeof y);
+        c->outputs_of = s;
+    }
     return fmi2OK;
 refused:
     c->s.phase = ERROR_STATE;
