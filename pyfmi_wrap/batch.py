@@ -25,7 +25,7 @@ import numpy as np
 from generators.pipeline import build_module
 from generators.model.variables import PARAMETER_SCALARS, default_config
 from generators.targets.c import lanes
-from pyfmi_wrap.core import N_INPUTS, N_STATES, compile_library, parameter_record
+from pyfmi_wrap.core import N_INPUTS, N_OUTPUTS, N_STATES, compile_library, parameter_record
 
 MAX_CHUNK = 16     # bodies per vector chunk at most: its scratch and records stay in L1,
                    # and the dynamic schedule evens out the threads' shares
@@ -45,6 +45,8 @@ void eom_lanes_plan(long n, int threads, int path, long chunk, long plan[3]);
 int eom_lanes_run(long n, long stride, const double p[], const double d[], double x[],
                   const double u[], long samples, const double T[], double xs[], int threads,
                   int path, long chunk);
+void eom_outputs_bodies(long n, long stride, const double p[], const double d[],
+                        const double x[], const double u[], double y[]);
 """
 
 ISA = r"""
@@ -200,6 +202,23 @@ int eom_lanes_run(long n, long stride, const double p[], const double d[], doubl
     }
     return failed;
 }
+
+/* y: (n, EOM_N_OUTPUTS) row-major, the outputs of every body (the scalar eom_outputs) */
+void eom_outputs_bodies(long n, long stride, const double p[], const double d[],
+                        const double x[], const double u[], double y[])
+{
+    long i;
+    int k;
+    for (i = 0; i < n; ++i) {
+        double pi[EOM_N_PARAMETERS], di[EOM_N_DERIVED > 0 ? EOM_N_DERIVED : 1];
+        double xi[EOM_N_STATES], ui[EOM_N_INPUTS];
+        for (k = 0; k < EOM_N_PARAMETERS; ++k) pi[k] = p[k * stride + i];
+        for (k = 0; k < EOM_N_DERIVED; ++k) di[k] = d[k * stride + i];
+        for (k = 0; k < EOM_N_STATES; ++k) xi[k] = x[k * stride + i];
+        for (k = 0; k < EOM_N_INPUTS; ++k) ui[k] = u[k * stride + i];
+        eom_outputs(pi, di, xi, ui, y + i * EOM_N_OUTPUTS);
+    }
+}
 """
 
 
@@ -283,13 +302,21 @@ class Batch:
 
     def run(self, T, u=None, states=True, threads: int | None = None, path: int = AUTO,
             chunk: int = 0):
-        """Advance every body by len(T) samples with its inputs held: u (7,) or (n, 7).
-        path: AUTO, or one of available_paths() (SCALAR, SSE2, AVX2, AVX512); chunk: bodies
-        per vector chunk (0: by body count and threads).
+        """Advance every body by len(T) samples: u (7,) or (n, 7) held for all of them, or
+        (len(T), n, 7), each sample's own inputs. path: AUTO, or one of available_paths()
+        (SCALAR, SSE2, AVX2, AVX512); chunk: bodies per vector chunk (0: by body count and
+        threads).
 
         Returns (len(T), n, 15) states before each sample's update (as Core.run), or None."""
         T = np.ascontiguousarray(np.atleast_1d(T), dtype=float)
-        u = np.zeros(N_INPUTS) if u is None else u
+        u = np.zeros(N_INPUTS) if u is None else np.asarray(u, dtype=float)
+        if u.ndim == 3:  # time-varying: one run per sample
+            if u.shape != (len(T), self.n, N_INPUTS):
+                raise ValueError(f"time-varying inputs are (samples, bodies, {N_INPUTS}) = "
+                                 f"({len(T)}, {self.n}, {N_INPUTS}), got {u.shape}")
+            got = [self.run(T[j:j + 1], u[j], states, threads, path, chunk)
+                   for j in range(len(T))]
+            return np.concatenate(got) if states else None
         u = np.broadcast_to(np.asarray(u, dtype=float), (self.n, N_INPUTS)).T
         out = np.empty((len(T), self.n, N_STATES)) if states else None
         threads = threads or os.cpu_count() or 1
@@ -317,6 +344,52 @@ class Batch:
             if states:
                 out[:, idx, :] = xs
         return out
+
+    def outputs(self, u=None) -> np.ndarray:
+        """(n, 55) outputs of every body from its state and its inputs u ((7,) or (n, 7))."""
+        u = np.zeros(N_INPUTS) if u is None else np.asarray(u, dtype=float)
+        ug = _soa(N_INPUTS, self.n)
+        ug[:, :self.n] = np.broadcast_to(u, (self.n, N_INPUTS)).T
+        y = np.empty((self.n, N_OUTPUTS))
+        self.lib.eom_outputs_bodies(self.n, self.x.shape[1], self._buf(self.p), self._buf(self.d),
+                                    self._buf(self.x), self._buf(ug), self._buf(y))
+        return y
+
+    def simulate(self, stop_time: float, step: float, inputs=None, start_time: float = 0.0,
+                 threads: int | None = None) -> np.ndarray:
+        """Every body from its current state over simulate's time grid (start, +step, ...,
+        stop): an (n, rows) structured array with simulate's columns (time, the 55 outputs by
+        FMU name), the doubles simulate(..., backend="core") gives. inputs: as simulate's
+        (constants, a table of time and the 7 inputs, a dict), one for every body or a list
+        of one per body; or a callable f(t, y) of the (n, 55) outputs that returns (7,) or
+        (n, 7) inputs (it sees the outputs with the previous inputs, as in simulate).
+        Bodies with sample_time > 0 are refused: their samples do not follow the grid."""
+        from pyfmi_wrap.simulate import RESULT_DTYPE, _input_function, time_grid
+        if np.any(self.p[PARAMETER_SCALARS.index("sample_time"), :self.n] > 0.0):
+            raise ValueError("Batch.simulate steps every body by the communication step: use "
+                             "sweep or simulate for bodies with sample_time > 0")
+        grid = time_grid(start_time, stop_time, step)
+        if callable(inputs):
+            inputs_at = lambda t, y: np.broadcast_to(np.asarray(inputs(t, y), dtype=float),
+                                                     (self.n, N_INPUTS))
+        else:
+            per_body = inputs if isinstance(inputs, list) else [inputs] * self.n
+            if len(per_body) != self.n:
+                raise ValueError(f"give one input per body ({self.n}), got {len(per_body)}")
+            functions = [_input_function(i) for i in per_body]
+            inputs_at = lambda t, y: np.array([f(t, None) for f in functions])
+        result = np.zeros((self.n, len(grid)), dtype=RESULT_DTYPE)
+        flat = result.view(float).reshape(self.n, len(grid), -1)
+        y = self.outputs()
+        for k, t in enumerate(grid):
+            u = inputs_at(t, y)
+            y = self.outputs(u)
+            flat[:, k, 0], flat[:, k, 1:] = t, y
+            if k + 1 < len(grid):
+                self.run([step], u, states=False, threads=threads)
+                if callable(inputs):
+                    y = self.outputs(u)  # the new states with the inputs just held
+        return result
 
     def _buf(self, a):
         return self.ffi.NULL if a is None else self.ffi.from_buffer("double[]", a)

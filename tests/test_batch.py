@@ -106,3 +106,47 @@ def test_no_fused_multiply_add_in_the_library():
                           capture_output=True, text=True).stdout
     assert "eom_update_lanes_generic" in text
     assert not re.search(r"\bv?f(n?m(add|sub)|madd|msub)\w*", text)
+
+
+def test_time_varying_inputs_give_each_sample_its_own():
+    configs = CONFIGS[:9]
+    T = np.full(6, 0.01)
+    u = np.array([[INPUTS[i] * (1.0 + 0.3 * j) for i in range(len(configs))] for j in range(6)])
+    got = Batch(configs).run(T, u)
+    for i, config in enumerate(configs):
+        core = Core(config)
+        for j in range(6):
+            assert np.array_equal(got[j, i], core.state), (i, j)
+            core.update(u[j, i], T[j])
+    with pytest.raises(ValueError, match=r"\(samples, bodies, 7\) = \(6, 9, 7\)"):
+        Batch(configs).run(T, u[:, :4])
+
+
+def test_batch_simulate_gives_simulates_named_results():
+    """Tables (one per body, or one for all), constants and a closed loop: body for body the
+    bytes of simulate(..., backend="core"), on its time grid with its column names."""
+    from pyfmi_wrap.simulate import simulate
+    configs = CONFIGS[:4]
+    table = np.array([(0.0, 0, 0, 9.8, 0, 0, 0, -0.01), (0.2, 1, 0, 9.8, 0.01, 0, 0, -0.02)])
+    cases = [(table, [table] * 4), ([table, INPUTS[1], None, {"F": [1, 2, 3]}],
+                                     [table, INPUTS[1], None, {"F": [1, 2, 3]}])]
+    for batch_inputs, per_body in cases:
+        got = Batch(configs).simulate(0.3, 0.01, batch_inputs)
+        for i, config in enumerate(configs):
+            want = simulate(config, 0.3, 0.01, per_body[i], backend="core", progress=False)
+            assert got.dtype == want.dtype and got[i].tobytes() == want.tobytes(), i
+    loop = Batch(configs).simulate(
+        0.2, 0.01, lambda t, y: np.column_stack([np.zeros((4, 2)), 1e-3 * y[:, 8],
+                                                 np.zeros((4, 3)), np.full(4, -0.01)]))
+    for i, config in enumerate(configs):
+        want = simulate(config, 0.2, 0.01,
+                        lambda t, y: {"F": [0.0, 0.0, 1e-3 * y.LLA[2]], "m_dot": -0.01},
+                        backend="core", progress=False)
+        assert loop[i].tobytes() == want.tobytes(), i
+
+
+def test_batch_simulate_refuses_what_it_cannot_do():
+    with pytest.raises(ValueError, match="sample_time > 0"):
+        Batch({"sample_time": 0.05}, n=2).simulate(0.1, 0.01)
+    with pytest.raises(ValueError, match=r"one input per body \(3\), got 2"):
+        Batch({}, n=3).simulate(0.1, 0.01, [None, None])
