@@ -124,14 +124,6 @@ static int allowed(const instance *c, const char *function, int states)
 }
 
 /* ---------------------------------------------------------------- values */
-static int finite_all(const double *v, size_t n)
-{
-    size_t k;
-    for (k = 0; k < n; ++k)
-        if (!isfinite(v[k])) return 0;
-    return 1;
-}
-
 /* Index of the first non-finite value of v, or -1. */
 static int first_non_finite(const double *v, int n)
 {
@@ -325,7 +317,7 @@ static int initial_state(const instance *c, model_state *s, const char *function
     s->time = s->start_time;
     s->next_hit = 0.0;
     s->holding = 0.0;
-    if (!finite_all(s->x, EOM_N_STATES)) {
+    if (first_non_finite(s->x, EOM_N_STATES) >= 0) {
         fail(c, function, "the initial state is not finite");
         return 0;
     }
@@ -688,12 +680,9 @@ static int check_record(const model_state *s, char *why, size_t size)
         snprintf(why, size, "start_time = %.17g is after time = %.17g", s->start_time, s->time);
         return 0;
     }
-    k = first_non_finite(s->p, EOM_N_PARAMETERS);
-    if (k >= 0) {
-        snprintf(why, size, "a parameter is not finite (%s = %.17g)", eom_parameter_names[k],
-                 s->p[k]);
+    if (!all_finite(s->p, EOM_N_PARAMETERS, eom_parameter_names, "a parameter is not finite",
+                    why, size))
         return 0;
-    }
     if (!all_finite(s->u, EOM_N_INPUTS, fmu_input_names, "an input is not finite", why, size))
         return 0;
     if (s->phase == INSTANTIATED || s->phase == INITIALIZATION_MODE) {

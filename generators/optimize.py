@@ -37,22 +37,8 @@ def eliminate_common_subexpressions(body: list, taken: set) -> list:
     """A body where repeated subtrees of each straight-line block are computed once.
 
     taken: names (any case) the new locals must avoid."""
-    names = _Names({n.lower() for n in taken})
-    out = _Block(names, {}, {}).run(body)
+    out = _Block(ir.fresh_names(PREFIX + "_", taken), {}, {}).run(body)
     return _propagate_copies(out)
-
-
-class _Names:
-    def __init__(self, taken):
-        self.taken, self.k = taken, 0
-
-    def fresh(self) -> str:
-        while True:
-            self.k += 1
-            name = f"{PREFIX}_{self.k}"
-            if name.lower() not in self.taken:
-                self.taken.add(name.lower())
-                return name
 
 
 class _Block:
@@ -90,7 +76,7 @@ class _Block:
             if isinstance(s, Assign):
                 self.bump(ir.slot(s.target))
                 continue
-            inside = set().union(*(ir.assigned_slots(b) for b in ir.parts(s)[1]))
+            inside = ir.assigned_slots([s])
             for slot in inside:
                 self.bump(slot)
             for b in ir.parts(s)[1]:
@@ -147,7 +133,7 @@ class _Block:
         """A loop or an if: its own expressions here, each nested body a block of its own."""
         exprs, bodies = ir.parts(s)
         exprs = tuple(self.rewrite(e, {}, common, out) for e in exprs)
-        inside = set().union(*(ir.assigned_slots(b) for b in bodies))
+        inside = ir.assigned_slots([s])
         for slot in inside:
             self.bump(slot)  # a later iteration (or the other arm) sees other values
         bodies = tuple(_Block(self.names, self.versions, dict(self.available)).run(b)
@@ -171,7 +157,7 @@ class _Block:
             return held
         new = self.rewrite_children(e, memo, common, out)
         if k in common:
-            name = self.names.fresh()
+            name = self.names()
             out.append(Assign(Var(name), new))
             self.bump(name)
             self.available[k] = (name, self.versions[name])

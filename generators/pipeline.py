@@ -24,9 +24,9 @@ from __future__ import annotations
 from generators import ir
 from generators.ir import ArgRef, Array, Assign, Builder, Kernel, Module, Param, Var
 from generators.model import elementary
-from generators.model.kernels import (block_kernels, check_kernel, elementary_functions,
-                                      rule_texts, sampling_kernel, warning_texts,
-                                      warnings_kernel)
+from generators.model.kernels import (RECORD_INDEX, block_kernels, check_kernel,
+                                      elementary_functions, rule_texts, sampling_kernel,
+                                      warning_texts, warnings_kernel)
 from generators.model.config import Configuration
 from generators.model.variables import PARAMETER_SCALARS, default_config, interface
 from generators.optimize import optimize_module
@@ -71,13 +71,14 @@ def _runtime(kernels, functions, values, config) -> Module:
     derived = ir.hoist_derived(kernels, functions)
     checks = [check_kernel(), warnings_kernel(), sampling_kernel()]  # they read p only
     kernels += checks
-    index = {n: i for i, n in enumerate(PARAMETER_SCALARS)}
     dindex = {n: i for i, (n, _) in enumerate(derived)}
 
     def to_record(n):
-        if isinstance(n, Param):
-            return ArgRef("d", dindex[n.name]) if n.name in dindex else ArgRef("p", index[n.name])
-        return None
+        if not isinstance(n, Param):
+            return None
+        if n.name in dindex:
+            return ArgRef("d", dindex[n.name])
+        return ArgRef("p", RECORD_INDEX[n.name])
     prepare = Kernel("prepare", "Derived constants of the parameters, computed once.",
                      [Array("d", len(derived), True, tuple(n for n, _ in derived))],
                      [Assign(ArgRef("d", i), e) for i, (_, e) in enumerate(derived)])
@@ -108,13 +109,12 @@ def _propagate_constants(body: list, evaluator) -> list:
         body = ir.map_body(body, lambda n: consts.get(n.name) if isinstance(n, Var) else None)
 
 
-def _drop_unread(body: list, result=None) -> list:
+def _drop_unread(body: list) -> list:
     """Remove assignments to locals that nothing reads (repeat until stable)."""
     while True:
         read = set()
-        roots = list(ir.walk_body(body)) + ([result] if result is not None else [])
         seen: set = set()
-        for r in roots:
+        for r in ir.walk_body(body):
             for n in ir.walk_expr(r, seen):
                 if isinstance(n, Var):
                     read.add(n.name)
@@ -142,10 +142,11 @@ def fuse_sin_cos(body: list) -> list:
         if {c.func for c in calls} != {"sin", "cos"}:
             return None
         a, b = (c.args[0] for c in calls)
-        same = (isinstance(a, Var) and isinstance(b, Var) and a.name == b.name
-                and a.name != first.target.name) or (
-            isinstance(a, ArgRef) and isinstance(b, ArgRef) and (a.array, a.index) == (b.array, b.index))
-        return a if same else None
+        same_local = (isinstance(a, Var) and isinstance(b, Var) and a.name == b.name
+                      and a.name != first.target.name)
+        same_element = (isinstance(a, ArgRef) and isinstance(b, ArgRef)
+                        and (a.array, a.index) == (b.array, b.index))
+        return a if same_local or same_element else None
 
     def fuse(block):
         out, k = [], 0
@@ -155,8 +156,7 @@ def fuse_sin_cos(body: list) -> list:
                 out.append(block[k])
                 k += 1
                 continue
-            b = Builder()
-            b._taken |= taken
+            b = Builder(taken)
             s, c = elementary.sincos(b, arg)
             taken.update(n.lower() for n in b.local_names)
             by_func = {block[k].expr.func: block[k], block[k + 1].expr.func: block[k + 1]}

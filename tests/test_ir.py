@@ -117,7 +117,7 @@ def test_select_lowering_keeps_every_double_and_leaves_no_select(minmax):
     ev = ir.Evaluator(m.functions)
     rng = random.Random(7)
     for k in m.kernels:
-        lowering = ir.SelectLowering(ir.lower.names("t", ir.locals_of(k.body)), minmax)
+        lowering = ir.SelectLowering(ir.fresh_names("t", ir.locals_of(k.body)), minmax)
         lowered = lowering.body(k.body)
         nodes = [n for r in ir.walk_body(lowered) for n in ir.walk_expr(r)]
         assert not any(isinstance(n, Select) for n in nodes), k.name
@@ -135,7 +135,7 @@ def test_select_lowering_keeps_every_double_and_leaves_no_select(minmax):
                 assert [x.hex() if x == x else "nan" for x in got[name]] == \
                     [x.hex() if x == x else "nan" for x in want[name]], k.name
     for f in m.functions:
-        lowering = ir.SelectLowering(ir.lower.names("t", f.locals + f.params), minmax)
+        lowering = ir.SelectLowering(ir.fresh_names("t", f.locals + f.params), minmax)
         lowered = ir.Function(f.name, f.doc, f.params, lowering.function(f, "res"), Var("res"))
         for _ in range(50):
             args = [rng.uniform(-4.0, 4.0) for _ in f.params]
@@ -146,7 +146,7 @@ def test_lowering_evaluates_only_the_chosen_branch():
     """The unchosen branch's division by zero and root of a negative sit inside its arm."""
     y = ArgRef("y", 0)
     body = [Assign(y, Select(a > 0.0, ir.sqrt(a) / a, Select(b > 0.0, b, ir.sqrt(-1.0 - b))))]
-    lowered = ir.SelectLowering(ir.lower.names("t", []), minmax=True).body(body)
+    lowered = ir.SelectLowering(ir.fresh_names("t", []), minmax=True).body(body)
     assert len(lowered) == 1 and isinstance(lowered[0], If)
     top = lowered[0]
     assert not any(isinstance(n, Call) for n in ir.walk_expr(top.cond))

@@ -4,8 +4,8 @@ language.
 
 Evaluation order is the tree's order: ``a + b + c`` is ``(a + b) + c`` and no pass reassociates.
 """
-from generators.ir.builder import (Builder, both, eq, either, fabs, fmax, fmin, lift_bool, ne,
-                                   select, sqrt)
+from generators.ir.builder import (Builder, both, eq, either, fabs, fmax, fmin, fresh_names,
+                                   lift_bool, ne, select, sqrt)
 from generators.ir.count import count_ops
 from generators.ir.evaluate import Evaluator
 from generators.ir.interface import Group, Interface, Quote, RuleText, WarningText

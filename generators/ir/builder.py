@@ -65,13 +65,30 @@ def lift_bool(v):
     return v
 
 
+def fresh_names(prefix: str, taken) -> callable:
+    """fresh() -> prefix1, prefix2, ... each unused in taken and before, case-insensitively
+    (VHDL and Structured Text ignore case): the names of the locals a pass adds."""
+    used = {t.lower() for t in taken}
+    count = [0]
+
+    def fresh():
+        while True:
+            count[0] += 1
+            name = f"{prefix}{count[0]}"
+            if name.lower() not in used:
+                used.add(name.lower())
+                return name
+    return fresh
+
+
 class Builder:
     """Collects statements and fresh local names for one kernel or function body."""
 
-    def __init__(self):
+    def __init__(self, taken=()):
+        """taken: names (any case) the new locals must avoid, besides the array names."""
         self.stack = [[]]
         self.local_names = []
-        self._taken = set(ARRAY_NAMES)
+        self._taken = set(ARRAY_NAMES) | {t.lower() for t in taken}
 
     def _fresh(self, name):
         # unique case-insensitively: VHDL and Structured Text ignore case

@@ -80,9 +80,8 @@ class _Differentiator:
         raise TypeError(f"cannot differentiate {type(s).__name__}")
 
     def assign(self, s: Assign) -> list:
-        t = self.tangent(s.expr)
-        if isinstance(s.target, Var) and s.target.name in self.transparent:
-            t = self.tangent(Var(self.transparent[s.target.name]))
+        passes = isinstance(s.target, Var) and s.target.name in self.transparent
+        t = self.tangent(Var(self.transparent[s.target.name]) if passes else s.expr)
         # the tangent first: it reads the values before this assignment (s = s * x)
         if isinstance(s.target, Var):
             if t is None and s.target.name not in self.varying:

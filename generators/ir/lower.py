@@ -77,17 +77,3 @@ class SelectLowering:
         return temp
 
 
-def names(prefix: str, taken) -> callable:
-    """A fresh() for SelectLowering: prefix1, prefix2, ... avoiding taken (any case)."""
-    used = {t.lower() for t in taken}
-    count = [0]
-
-    def fresh():
-        while True:
-            count[0] += 1
-            name = f"{prefix}{count[0]}"
-            if name.lower() not in used:
-                used.add(name.lower())
-                return name
-    return fresh
-

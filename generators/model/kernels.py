@@ -91,18 +91,19 @@ def sampling_kernel() -> Kernel:
                    Array("hits", 3, True, ("samples_ahead", "samples", "at_hit"))], b.body)
 
 
+RECORD_INDEX = {n: i for i, n in enumerate(PARAMETER_SCALARS)}  # scalar -> index in p
+
+
 def _quote(name: str) -> ir.Quote:
     """A record scalar, or a whole matrix parameter, as a message quotes it."""
-    index = {n: i for i, n in enumerate(PARAMETER_SCALARS)}
-    if name in index:
-        return ir.Quote(name, index[name], 1)
-    return ir.Quote(name, index[f"{name}[1,1]"], 9)
+    if name in RECORD_INDEX:
+        return ir.Quote(name, RECORD_INDEX[name], 1)
+    return ir.Quote(name, RECORD_INDEX[f"{name}[1,1]"], 9)
 
 
 def rule_texts() -> list:
     """What each status of check_parameters means (the messages the FMU glue prints)."""
-    index = {n: i for i, n in enumerate(PARAMETER_SCALARS)}
-    return [ir.RuleText(r.parameter, index.get(r.scalar, -1), r.text,
+    return [ir.RuleText(r.parameter, RECORD_INDEX.get(r.scalar, -1), r.text,
                         tuple(_quote(o) for o in r.others)) for r in rules.RULES]
 
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from generators import ir
-from generators.ir.lower import names
 from generators.targets.printer import Printer, environment
 from generators.targets import hdl_ports as interface
 from generators.targets.target import Target
@@ -93,7 +92,7 @@ class VerilogPrinter(Printer):
     def split(self, e, level: int) -> tuple:
         """(lines computing e's nested operations, e as one operation)."""
         pre = []
-        self._fresh = names(self.temporary_prefix, self._taken)
+        self._fresh = ir.fresh_names(self.temporary_prefix, self._taken)
         text = self.operation(e, pre)
         pad = self.indent * level
         for name, _ in pre:
